@@ -1,0 +1,35 @@
+# libgladius (target gladius_lib, exported as gladius::gladius) and the `gladius` driver.
+# Each folder lists its own sources in sources.cmake (set(gladius_<folder>_sources ...)).
+include(core/sources.cmake)
+include(cpu/sources.cmake)
+include(data/sources.cmake)
+if(GLADIUS_CUDA)
+  include(cuda/sources.cmake)
+endif()
+
+add_library(gladius_lib
+  ${gladius_core_sources} ${gladius_cpu_sources} ${gladius_data_sources} ${gladius_cuda_sources})
+add_library(gladius::gladius ALIAS gladius_lib)
+set_target_properties(gladius_lib PROPERTIES OUTPUT_NAME gladius EXPORT_NAME gladius
+                      VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_include_directories(gladius_lib
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+         $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_features(gladius_lib PUBLIC cxx_std_20)
+target_link_libraries(gladius_lib
+  PRIVATE Eigen3::Eigen HDF5::HDF5 nlohmann_json::nlohmann_json cpptoml OpenMP::OpenMP_CXX)
+if(GLADIUS_CUDA)
+  target_compile_definitions(gladius_lib PRIVATE GLADIUS_HAVE_CUDA=1)
+  target_link_libraries(gladius_lib PRIVATE gladius_kernels CUDA::cudart_static CUDA::cublas)
+endif()
+gladius_warnings(gladius_lib)
+
+include(cli/sources.cmake)
+add_executable(gladius_cli ${gladius_cli_sources})
+set_target_properties(gladius_cli PROPERTIES OUTPUT_NAME gladius
+                      RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_include_directories(gladius_cli PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(gladius_cli PRIVATE gladius_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
+gladius_warnings(gladius_cli)

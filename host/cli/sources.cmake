@@ -1,0 +1,3 @@
+set(gladius_cli_sources
+  cli/main.cpp
+)

@@ -1,0 +1,9 @@
+set(gladius_core_sources
+  core/mlp_layout.cpp
+  core/orthogonal_init.cpp
+  core/device_buffer.cpp
+  core/backend_factory.cpp
+  core/off_gladius_config.cpp
+  core/off_gladius_trainer.cpp
+  core/checkpoint.cpp
+)

@@ -1,0 +1,3 @@
+set(gladius_cpu_sources
+  cpu/cpu_backend.cpp
+)

@@ -1,0 +1,3 @@
+set(gladius_cuda_sources
+  cuda/cuda_backend.cpp
+)

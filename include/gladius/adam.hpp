@@ -1,0 +1,29 @@
+// Adam hyper-parameters and the update of one parameter, shared by host and device.
+#pragma once
+
+#include "gladius/host_device.hpp"
+
+namespace gladius {
+
+struct AdamConfig {
+  float beta1 = 0.9f;
+  float beta2 = 0.999f;
+  float eps = 1e-8f;
+};
+
+// One Adam update of one parameter at 1-based step t (Kingma & Ba 2015, Algorithm 1, as
+// torch.optim.Adam without weight decay):
+//   m <- b1 m + (1-b1) g;  v <- b2 v + (1-b2) g^2
+//   p <- p - lr * (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps)
+// bias1 = 1 - b1^t and bias2 = 1 - b2^t are passed in, computed once per step.
+template <class T>
+GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T beta2, T eps,
+                                     T bias1, T bias2) {
+  m = beta1 * m + (T(1) - beta1) * g;
+  v = beta2 * v + (T(1) - beta2) * g * g;
+  const T m_hat = m / bias1;
+  const T v_hat = v / bias2;
+  p -= lr * m_hat / (math_sqrt(v_hat) + eps);
+}
+
+}  // namespace gladius

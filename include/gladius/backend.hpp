@@ -1,0 +1,215 @@
+// The Backend: coarse, stream-ordered operations on device-resident arrays (DESIGN.md section 2).
+//
+// Every array an operation touches lives in memory the backend allocated (host memory for the
+// CPU backend, device memory for CUDA). Operations carry a leading replica dimension R: array
+// arguments are replica-major, replica r's slice starting at r * (per-replica size). Operations
+// are asynchronous on CUDA; only copy_to_host() and synchronize() wait.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "gladius/adam.hpp"
+#include "gladius/mlp.hpp"
+
+namespace gladius {
+
+class Backend;
+
+// Owning, move-only handle to `bytes` bytes allocated by a Backend.
+class DeviceBuffer {
+ public:
+  DeviceBuffer() = default;
+  DeviceBuffer(Backend* owner, void* data, std::size_t bytes)
+      : owner_(owner), data_(data), bytes_(bytes) {}
+  DeviceBuffer(DeviceBuffer&& other) noexcept { *this = std::move(other); }
+  DeviceBuffer& operator=(DeviceBuffer&& other) noexcept;
+  DeviceBuffer(const DeviceBuffer&) = delete;
+  DeviceBuffer& operator=(const DeviceBuffer&) = delete;
+  ~DeviceBuffer();
+
+  void* data() const { return data_; }
+  std::size_t bytes() const { return bytes_; }
+
+ private:
+  Backend* owner_ = nullptr;
+  void* data_ = nullptr;
+  std::size_t bytes_ = 0;
+};
+
+// Typed view of a DeviceBuffer holding `size` elements of T.
+template <class T>
+class DeviceArray {
+ public:
+  DeviceArray() = default;
+  DeviceArray(DeviceBuffer buffer, std::size_t size) : buffer_(std::move(buffer)), size_(size) {}
+  T* data() const { return static_cast<T*>(buffer_.data()); }
+  std::size_t size() const { return size_; }
+  const DeviceBuffer& buffer() const { return buffer_; }
+
+ private:
+  DeviceBuffer buffer_;
+  std::size_t size_ = 0;
+};
+
+// Per-replica step size: lr_t = c1 when constant, c1 / (c2 + t) for the theory's schedule,
+// t being the optimizer's 1-based step count.
+struct StepSize {
+  float c1 = 3e-4f;
+  float c2 = 0.0f;
+  std::int32_t inverse_time = 0;
+  std::int32_t pad_ = 0;
+};
+
+// Metrics accumulated on the device per replica (kNumMetrics floats each), read at log
+// intervals. Descent adds its batch loss, the batch mean of Q(s)[a] and 1 step; ascent adds
+// its batch loss D and 1 step.
+enum Metric : int {
+  kDescentLossSum = 0,
+  kMeanQSum = 1,
+  kDescentSteps = 2,
+  kAscentLossSum = 3,
+  kAscentSteps = 4,
+  kNumMetrics = 5,
+};
+
+// A dataset resident in device memory: n transitions, shared by all replicas.
+struct DatasetView {
+  std::int64_t size = 0;
+  int obs_dim = 0;
+  const float* obs = nullptr;       // size x obs_dim
+  const float* next_obs = nullptr;  // size x obs_dim
+  const std::int32_t* action = nullptr;
+  const float* reward = nullptr;
+  const float* mask = nullptr;      // 1 - terminated
+};
+
+// Draw `batch` indices per replica with Philox (gladius/philox.hpp: key = seeds[r], counter =
+// (row, stream, *iteration)) and gather the rows. obs_pair receives, per replica, the batch's
+// s rows followed by its s' rows (2 * batch x obs_dim), so one forward covers [s; s'].
+struct SampleArgs {
+  int replicas = 0;
+  int batch = 0;
+  const std::uint64_t* seeds = nullptr;    // R
+  const std::int64_t* iteration = nullptr; // one counter
+  std::uint32_t stream = 0;
+  float* obs_pair = nullptr;               // R x 2B x obs_dim
+  std::int32_t* action = nullptr;          // R x B
+  float* reward = nullptr;                 // R x B
+  float* mask = nullptr;                   // R x B
+};
+
+// Descent loss-and-gradient (DESIGN.md section 1) for R x B transitions.
+struct DescentArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  float gamma = 0.99f;
+  const float* lambda = nullptr;        // R
+  const float* q = nullptr;             // R x 2B x A: Q(s) rows then Q(s') rows
+  const float* xi = nullptr;            // R x B x A: xi(s)
+  const std::int32_t* action = nullptr; // R x B
+  const float* reward = nullptr;        // R x B
+  const float* mask = nullptr;          // R x B
+  float* grad_q = nullptr;              // R x 2B x A, overwritten (already divided by B)
+  float* metrics = nullptr;             // R x kNumMetrics, accumulated
+};
+
+// Ascent (xi-regression) loss-and-gradient: D = mean (m V(s') - xi(s)[a])^2.
+struct AscentArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  const float* lambda = nullptr;        // R
+  const float* q_next = nullptr;        // R x B x A: Q(s')
+  const float* xi = nullptr;            // R x B x A: xi(s)
+  const std::int32_t* action = nullptr; // R x B
+  const float* mask = nullptr;          // R x B
+  float* grad_xi = nullptr;             // R x B x A, overwritten (already divided by B)
+  float* metrics = nullptr;             // R x kNumMetrics, accumulated
+};
+
+// One Adam step (Kingma & Ba, with bias correction) over R x stride floats. Reads the
+// network's step counter t0 = *step, uses t = t0 + 1, and leaves *step = t0 + 1.
+struct AdamArgs {
+  int replicas = 0;
+  std::size_t stride = 0;
+  float* params = nullptr;
+  const float* grads = nullptr;
+  float* m = nullptr;
+  float* v = nullptr;
+  const StepSize* step_size = nullptr;  // R
+  AdamConfig config;
+  std::int64_t* step = nullptr;         // one counter
+};
+
+enum class BackendKind { kCpu, kCuda };
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+
+  virtual BackendKind kind() const = 0;
+  virtual std::string name() const = 0;
+
+  virtual DeviceBuffer allocate(std::size_t bytes) = 0;
+  virtual void copy_to_device(void* dst, const void* src, std::size_t bytes) = 0;
+  virtual void copy_to_host(void* dst, const void* src, std::size_t bytes) = 0;
+  virtual void fill_zero(void* dst, std::size_t bytes) = 0;
+  virtual void synchronize() = 0;
+
+  // output = MLP(input) for each replica; hidden receives the post-ReLU activations
+  // (R x rows x hidden_total, layer l at rows * hidden_offset(l)) for a later backward.
+  // Input row-block of replica r starts at input + r * input_replica_stride.
+  virtual void mlp_forward(const MlpLayout& layout, int replicas, int rows, const float* params,
+                           const float* input, std::size_t input_replica_stride, float* hidden,
+                           float* output) = 0;
+
+  // grad_params (R x stride, overwritten) = sum over rows of d(output . grad_output)/d params;
+  // grad_input (R x rows x input_dim, may be null) likewise w.r.t. the input. The reduction
+  // over rows is deterministic.
+  virtual void mlp_backward(const MlpLayout& layout, int replicas, int rows,
+                            const float* params, const float* input,
+                            std::size_t input_replica_stride, const float* hidden,
+                            const float* grad_output, float* grad_params,
+                            float* grad_input) = 0;
+
+  virtual void soft_bellman_descent(const DescentArgs& args) = 0;
+  virtual void soft_bellman_ascent(const AscentArgs& args) = 0;
+  virtual void adam_step(const AdamArgs& args) = 0;
+  virtual void sample_transitions(const DatasetView& data, const SampleArgs& args) = 0;
+  // *counter += 1, stream-ordered.
+  virtual void increment(std::int64_t* counter) = 0;
+
+  // Runs `body` (a sequence of the operations above, no host reads) `times` times. The CUDA
+  // backend captures it once per key into a CUDA graph and replays it; the CPU calls it.
+  virtual void repeat(std::string_view key, const std::function<void()>& body,
+                      std::int64_t times) = 0;
+
+  template <class T>
+  DeviceArray<T> allocate_array(std::size_t count) {
+    DeviceArray<T> array(allocate(count * sizeof(T)), count);
+    fill_zero(array.data(), count * sizeof(T));
+    return array;
+  }
+
+ private:
+  friend class DeviceBuffer;
+  virtual void release(void* data) noexcept = 0;
+};
+
+// The CPU backend (Eigen; OpenMP over the machine's cores). `threads` = 0 uses all cores.
+std::unique_ptr<Backend> make_cpu_backend(int threads = 0);
+// The CUDA backend on `device`; throws std::runtime_error when gladius was built without CUDA
+// or no usable GPU is present (the message says which).
+std::unique_ptr<Backend> make_cuda_backend(int device = 0);
+// "cpu" or "cuda"; throws std::invalid_argument for anything else.
+std::unique_ptr<Backend> make_backend(std::string_view name);
+// True when a CUDA device is usable by this build.
+bool cuda_available();
+
+}  // namespace gladius

@@ -1,0 +1,63 @@
+// Offline datasets: flat transitions (structure of arrays) and the Minari on-disk layout.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace gladius {
+
+// n transitions (s, a, r, s', terminated, truncated), row-major observations.
+struct Dataset {
+  int obs_dim = 0;
+  int num_actions = 0;
+  std::vector<float> obs;       // n x obs_dim
+  std::vector<float> next_obs;  // n x obs_dim
+  std::vector<std::int32_t> action;
+  std::vector<float> reward;
+  std::vector<std::uint8_t> terminated;
+  std::vector<std::uint8_t> truncated;
+
+  std::int64_t size() const { return static_cast<std::int64_t>(action.size()); }
+  // Throws std::invalid_argument naming the field and row on inconsistent sizes, non-finite
+  // values or actions outside [0, num_actions).
+  void validate(const std::string& origin) const;
+};
+
+// One episode as Minari stores it: T actions and T + 1 observations.
+struct Episode {
+  std::vector<float> observations;  // (T + 1) x obs_dim
+  std::vector<std::int64_t> actions;
+  std::vector<double> rewards;
+  std::vector<std::uint8_t> terminations;
+  std::vector<std::uint8_t> truncations;
+  std::int64_t length() const { return static_cast<std::int64_t>(actions.size()); }
+};
+
+// Dataset-level facts written to / read from metadata.json.
+struct MinariMetadata {
+  std::string dataset_id = "gladius/dataset-v0";
+  std::string env_id;             // "" when unknown
+  int obs_dim = 0;
+  int num_actions = 0;
+  std::int64_t total_episodes = 0;
+  std::int64_t total_steps = 0;
+  double mean_episode_return = 0;  // written by gladius; informational
+};
+
+// Reads a Minari dataset. `path` is the dataset folder, its data/ folder, or main_data.hdf5
+// itself. Supports Minari 0.5 (metadata.json beside data/) and 0.4 (metadata in the HDF5 root
+// attributes). Validates everything; throws std::runtime_error naming file, episode, field and
+// row on any defect.
+Dataset load_minari(const std::filesystem::path& path, MinariMetadata* metadata = nullptr);
+
+// Writes episodes in the Minari 0.5 layout under `dataset_dir` (data/main_data.hdf5 and
+// metadata.json), each file through a temporary and a rename.
+void save_minari(const std::filesystem::path& dataset_dir, const std::vector<Episode>& episodes,
+                 const MinariMetadata& metadata);
+
+// Flattens episodes into transitions (s_t, a_t, r_t, s_{t+1}, term_t, trunc_t).
+Dataset flatten_episodes(const std::vector<Episode>& episodes, int obs_dim, int num_actions);
+
+}  // namespace gladius

@@ -1,0 +1,55 @@
+// Off-GLADIUS hyper-parameters (paper Appendix B.2; defaults from DESIGN.md section 1).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "gladius/adam.hpp"
+
+namespace gladius {
+
+enum class StepSchedule {
+  kConstant,     // Adam with constant lr_q / lr_xi
+  kInverseTime,  // lr_t = c1 / (c2 + t), c1 = lr, c2 = schedule_c2
+};
+
+// What one replica (one independent run) owns.
+struct ReplicaConfig {
+  std::uint64_t seed = 0;
+  float lr_q = 3e-4f;
+  float lr_xi = 3e-3f;
+  float lambda = 1.0f;
+  bool operator==(const ReplicaConfig&) const = default;
+};
+
+struct OffGladiusConfig {
+  float gamma = 0.99f;
+  int batch = 1024;
+  int xi_steps = 5;
+  std::int64_t iterations = 20000;
+  std::vector<int> hidden = {128, 128};
+  float init_gain = 1.41421356f;  // orthogonal init gain sqrt(2)
+  AdamConfig adam;
+  StepSchedule schedule = StepSchedule::kConstant;
+  float schedule_c2 = 1000.0f;
+  std::int64_t log_every = 1000;
+  // One entry per replica; the defaults are one run with seed 0.
+  std::vector<ReplicaConfig> replicas = {ReplicaConfig{}};
+
+  // Throws std::invalid_argument naming the field, its value and the accepted range.
+  void validate() const;
+
+  // DESIGN.md section 1 table: "CartPole-v1", "Acrobot-v1", "LunarLander-v3".
+  static OffGladiusConfig paper_defaults(const std::string& env_id);
+};
+
+// Reads a TOML config: top-level keys gamma, batch, xi_steps, iterations, hidden (array, []
+// for linear), init_gain, log_every, schedule ("constant" | "inverse_time"), schedule_c2,
+// adam_beta1, adam_beta2, adam_eps, and either scalars seed, lr_q, lr_xi, lambda for one
+// replica or [[replica]] tables with those keys. Unknown keys are errors (with the file name).
+OffGladiusConfig load_config_toml(const std::filesystem::path& file,
+                                  OffGladiusConfig base = OffGladiusConfig{});
+
+}  // namespace gladius

@@ -1,0 +1,74 @@
+// The Off-GLADIUS scheduler: paper Algorithm 1 written once against the Backend.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "gladius/backend.hpp"
+#include "gladius/dataset.hpp"
+#include "gladius/mlp.hpp"
+#include "gladius/off_gladius_config.hpp"
+
+namespace gladius {
+
+// Per-replica means over the iterations since the last read.
+struct TrainingMetrics {
+  std::int64_t iteration = 0;  // iterations completed so far
+  std::vector<double> descent_loss;
+  std::vector<double> ascent_loss;
+  std::vector<double> mean_q;
+};
+
+// Network parameters and Adam state of one replica, as a checkpoint stores them.
+struct ReplicaState {
+  std::vector<float> q_params, q_adam_m, q_adam_v;
+  std::vector<float> xi_params, xi_adam_m, xi_adam_v;
+};
+
+class OffGladiusTrainer {
+ public:
+  // Uploads the dataset, initialises Q and xi of every replica (orthogonal, seeds derived from
+  // the replica's seed) and their Adam state. The backend must outlive the trainer.
+  OffGladiusTrainer(Backend& backend, const Dataset& data, OffGladiusConfig config);
+  ~OffGladiusTrainer();
+  OffGladiusTrainer(const OffGladiusTrainer&) = delete;
+  OffGladiusTrainer& operator=(const OffGladiusTrainer&) = delete;
+
+  // Runs `n` ascent-descent iterations without reading anything back.
+  void train(std::int64_t n);
+  // Copies the accumulated metrics back, resets them, and returns their means.
+  TrainingMetrics read_metrics();
+
+  std::int64_t iteration() const { return iteration_; }
+  const OffGladiusConfig& config() const { return config_; }
+  const MlpLayout& q_layout() const { return q_layout_; }
+  const MlpLayout& xi_layout() const { return xi_layout_; }
+  int replicas() const { return static_cast<int>(config_.replicas.size()); }
+
+  ReplicaState state(int replica) const;
+  // Restores a replica (e.g. from a checkpoint); `iteration` is where training resumes.
+  void restore(int replica, const ReplicaState& state);
+  void set_iteration(std::int64_t iteration);
+
+  // Q(s, .) of one replica for `rows` observations (host arrays), computed on the backend.
+  std::vector<float> evaluate_q(int replica, const std::vector<float>& obs, int rows) const;
+
+  // The parts of one iteration, public so tests can drive them step by step.
+  void ascent_step(int k);
+  void descent_step();
+
+ private:
+  struct Buffers;
+  void iteration_body();
+
+  Backend& backend_;
+  OffGladiusConfig config_;
+  MlpLayout q_layout_;
+  MlpLayout xi_layout_;
+  int num_actions_ = 0;
+  std::int64_t iteration_ = 0;
+  std::unique_ptr<Buffers> buffers_;
+};
+
+}  // namespace gladius

@@ -1,0 +1,1 @@
+// Replaced by the kernels of the CUDA backend.

@@ -1,0 +1,37 @@
+include(GoogleTest)
+
+# CPU suite: every tests/cpu/test_*.cpp, one binary, always runs.
+file(GLOB gladius_cpu_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpu/test_*.cpp)
+add_executable(gladius_tests ${gladius_cpu_test_sources})
+target_include_directories(gladius_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(gladius_tests PRIVATE gladius_lib GTest::gtest_main Eigen3::Eigen
+                      HDF5::HDF5 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+target_compile_definitions(gladius_tests PRIVATE
+  GLADIUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  GLADIUS_CLI_PATH="$<TARGET_FILE:gladius_cli>")
+add_dependencies(gladius_tests gladius_cli)
+gladius_warnings(gladius_tests)
+gtest_discover_tests(gladius_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+
+# GPU suite: tests/gpu/test_*.cpp; each test skips, saying so, when no GPU is usable.
+if(GLADIUS_CUDA)
+  file(GLOB gladius_gpu_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gpu/test_*.cpp)
+  if(gladius_gpu_test_sources)
+    add_executable(gladius_gpu_tests ${gladius_gpu_test_sources})
+    target_include_directories(gladius_gpu_tests PRIVATE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(gladius_gpu_tests PRIVATE gladius_lib GTest::gtest_main Eigen3::Eigen)
+    gladius_warnings(gladius_gpu_tests)
+    gtest_discover_tests(gladius_gpu_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+  endif()
+endif()
+
+# The installed package works from another project: install into a scratch prefix, then
+# configure, build and run tests/consumer against it.
+add_test(NAME package_consumer
+         COMMAND ${CMAKE_COMMAND}
+                 -DGLADIUS_BUILD_DIR=${PROJECT_BINARY_DIR}
+                 -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                 -DSCRATCH_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_scratch
+                 -DGLADIUS_CUDA=${GLADIUS_CUDA}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+set_tests_properties(package_consumer PROPERTIES TIMEOUT 600)
