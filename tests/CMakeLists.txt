@@ -1,17 +1,30 @@
 include(GoogleTest)
 
-# CPU suite: every tests/cpu/test_*.cpp, one binary, always runs.
-file(GLOB gladius_cpu_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpu/test_*.cpp)
-add_executable(gladius_tests ${gladius_cpu_test_sources})
-target_include_directories(gladius_tests PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(gladius_tests PRIVATE gladius_lib GTest::gtest_main Eigen3::Eigen
-                      HDF5::HDF5 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
-target_compile_definitions(gladius_tests PRIVATE
-  GLADIUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-  GLADIUS_CLI_PATH="$<TARGET_FILE:gladius_cli>")
-add_dependencies(gladius_tests gladius_cli)
-gladius_warnings(gladius_tests)
-gtest_discover_tests(gladius_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+# CPU suites: one binary per folder tests/cpu/<area>/ (gladius_<area>_tests) from its test_*.cpp;
+# they always run.
+file(GLOB gladius_cpu_test_areas LIST_DIRECTORIES true CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/cpu/*)
+foreach(area_dir IN LISTS gladius_cpu_test_areas)
+  if(NOT IS_DIRECTORY ${area_dir})
+    continue()
+  endif()
+  get_filename_component(area ${area_dir} NAME)
+  file(GLOB area_sources CONFIGURE_DEPENDS ${area_dir}/test_*.cpp)
+  if(NOT area_sources)
+    continue()
+  endif()
+  set(target gladius_${area}_tests)
+  add_executable(${target} ${area_sources})
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${target} PRIVATE gladius_lib GTest::gtest_main Eigen3::Eigen
+                        HDF5::HDF5 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+  target_compile_definitions(${target} PRIVATE
+    GLADIUS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    GLADIUS_CLI_PATH="$<TARGET_FILE:gladius_cli>")
+  add_dependencies(${target} gladius_cli)
+  gladius_warnings(${target})
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endforeach()
 
 # GPU suite: tests/gpu/test_*.cpp; each test skips, saying so, when no GPU is usable.
 if(GLADIUS_CUDA)
