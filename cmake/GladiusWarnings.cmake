@@ -1,6 +1,10 @@
 # gladius_warnings(target): the project's warning set; errors when GLADIUS_WERROR is ON.
 function(gladius_warnings target)
   set(cxx_flags -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 reports -Wrestrict inside libstdc++'s own string concatenation (GCC bug 105329).
+    list(APPEND cxx_flags -Wno-restrict)
+  endif()
   if(GLADIUS_WERROR)
     list(APPEND cxx_flags -Werror)
   endif()

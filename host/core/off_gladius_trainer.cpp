@@ -1,1 +1,323 @@
-// placeholder
+// Off-GLADIUS (paper Algorithm 1, DESIGN.md section 1) against the Backend. One iteration:
+//   xi_steps times: sample B2; Q forward on s' (frozen); xi forward on s; D and dD/dxi; xi
+//                   backward; Adam on xi
+//   once:           sample B1; Q forward on [s; s']; xi forward on s (frozen); L and dL/dQ;
+//                   Q backward over [s; s'] (full residual gradient); Adam on Q
+// Everything stays on the backend; the iteration counter lives there too, so the CUDA backend
+// replays the captured iteration without host work.
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+#include "gladius/off_gladius_trainer.hpp"
+
+namespace gladius {
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// Independent streams derived from a replica's seed.
+constexpr std::uint64_t kSamplerStream = 0x73616d706c6572ull;
+constexpr std::uint64_t kQInitStream = 0x715f696e6974ull;
+constexpr std::uint64_t kXiInitStream = 0x78695f696e6974ull;
+
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream) {
+  return splitmix64(splitmix64(seed) ^ stream);
+}
+
+enum Counter : int { kIteration = 0, kQStep = 1, kXiStep = 2, kNumCounters = 3 };
+
+template <class T>
+void upload(Backend& backend, DeviceArray<T>& dst, const std::vector<T>& src) {
+  if (src.size() != dst.size()) throw std::logic_error("upload size mismatch");
+  backend.copy_to_device(dst.data(), src.data(), src.size() * sizeof(T));
+}
+
+template <class T>
+std::vector<T> download(Backend& backend, const T* src, std::size_t count) {
+  std::vector<T> out(count);
+  backend.copy_to_host(out.data(), src, count * sizeof(T));
+  return out;
+}
+
+}  // namespace
+
+struct OffGladiusTrainer::Buffers {
+  // The dataset, resident on the backend.
+  DeviceArray<float> obs, next_obs, reward, mask;
+  DeviceArray<std::int32_t> action;
+  DatasetView view;
+  // Networks: parameters, gradients and Adam moments, R x stride each.
+  DeviceArray<float> q_params, q_grads, q_m, q_v;
+  DeviceArray<float> xi_params, xi_grads, xi_m, xi_v;
+  // Per-replica settings.
+  DeviceArray<StepSize> q_step_size, xi_step_size;
+  DeviceArray<float> lambda;
+  DeviceArray<std::uint64_t> sampler_seeds;
+  DeviceArray<std::int64_t> counters;
+  // One batch and its activations.
+  DeviceArray<float> obs_pair, batch_reward, batch_mask;
+  DeviceArray<std::int32_t> batch_action;
+  DeviceArray<float> q_hidden, q_out, grad_q;
+  DeviceArray<float> xi_hidden, xi_out, grad_xi;
+  DeviceArray<float> metrics;
+};
+
+OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data,
+                                     OffGladiusConfig config)
+    : backend_(backend),
+      config_(std::move(config)),
+      q_layout_(MlpSpec{data.obs_dim, config_.hidden, data.num_actions}),
+      xi_layout_(MlpSpec{data.obs_dim, config_.hidden, data.num_actions}),
+      num_actions_(data.num_actions),
+      buffers_(std::make_unique<Buffers>()) {
+  config_.validate();
+  data.validate("training dataset");
+  if (data.size() == 0) throw std::invalid_argument("the training dataset has no transitions");
+  if (data.size() > 0xffffffffLL) {
+    throw std::invalid_argument("the training dataset has more than 2^32 transitions");
+  }
+  const int R = replicas();
+  const std::size_t B = static_cast<std::size_t>(config_.batch);
+  const std::size_t d = static_cast<std::size_t>(data.obs_dim);
+  const std::size_t A = static_cast<std::size_t>(num_actions_);
+  const std::size_t n = static_cast<std::size_t>(data.size());
+  Buffers& b = *buffers_;
+
+  b.obs = backend_.allocate_array<float>(n * d);
+  b.next_obs = backend_.allocate_array<float>(n * d);
+  b.reward = backend_.allocate_array<float>(n);
+  b.mask = backend_.allocate_array<float>(n);
+  b.action = backend_.allocate_array<std::int32_t>(n);
+  upload(backend_, b.obs, data.obs);
+  upload(backend_, b.next_obs, data.next_obs);
+  upload(backend_, b.reward, data.reward);
+  upload(backend_, b.action, data.action);
+  std::vector<float> mask(n);
+  for (std::size_t i = 0; i < n; ++i) mask[i] = data.terminated[i] != 0 ? 0.0f : 1.0f;
+  upload(backend_, b.mask, mask);
+  b.view = DatasetView{data.size(),  data.obs_dim,    b.obs.data(), b.next_obs.data(),
+                       b.action.data(), b.reward.data(), b.mask.data()};
+
+  const std::size_t qs = q_layout_.stride() * R, xs = xi_layout_.stride() * R;
+  b.q_params = backend_.allocate_array<float>(qs);
+  b.q_grads = backend_.allocate_array<float>(qs);
+  b.q_m = backend_.allocate_array<float>(qs);
+  b.q_v = backend_.allocate_array<float>(qs);
+  b.xi_params = backend_.allocate_array<float>(xs);
+  b.xi_grads = backend_.allocate_array<float>(xs);
+  b.xi_m = backend_.allocate_array<float>(xs);
+  b.xi_v = backend_.allocate_array<float>(xs);
+
+  std::vector<float> q_init(qs), xi_init(xs), lambda(R);
+  std::vector<StepSize> q_lr(R), xi_lr(R);
+  std::vector<std::uint64_t> seeds(R);
+  const int inverse_time = config_.schedule == StepSchedule::kInverseTime ? 1 : 0;
+  for (int r = 0; r < R; ++r) {
+    const ReplicaConfig& rc = config_.replicas[r];
+    orthogonal_init(q_layout_, derive_seed(rc.seed, kQInitStream), config_.init_gain,
+                    q_init.data() + r * q_layout_.stride());
+    orthogonal_init(xi_layout_, derive_seed(rc.seed, kXiInitStream), config_.init_gain,
+                    xi_init.data() + r * xi_layout_.stride());
+    q_lr[r] = StepSize{rc.lr_q, config_.schedule_c2, inverse_time, 0};
+    xi_lr[r] = StepSize{rc.lr_xi, config_.schedule_c2, inverse_time, 0};
+    lambda[r] = rc.lambda;
+    seeds[r] = derive_seed(rc.seed, kSamplerStream);
+  }
+  upload(backend_, b.q_params, q_init);
+  upload(backend_, b.xi_params, xi_init);
+  b.q_step_size = backend_.allocate_array<StepSize>(R);
+  b.xi_step_size = backend_.allocate_array<StepSize>(R);
+  b.lambda = backend_.allocate_array<float>(R);
+  b.sampler_seeds = backend_.allocate_array<std::uint64_t>(R);
+  upload(backend_, b.q_step_size, q_lr);
+  upload(backend_, b.xi_step_size, xi_lr);
+  upload(backend_, b.lambda, lambda);
+  upload(backend_, b.sampler_seeds, seeds);
+  b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
+
+  b.obs_pair = backend_.allocate_array<float>(R * 2 * B * d);
+  b.batch_reward = backend_.allocate_array<float>(R * B);
+  b.batch_mask = backend_.allocate_array<float>(R * B);
+  b.batch_action = backend_.allocate_array<std::int32_t>(R * B);
+  b.q_hidden = backend_.allocate_array<float>(R * 2 * B * q_layout_.hidden_total());
+  b.q_out = backend_.allocate_array<float>(R * 2 * B * A);
+  b.grad_q = backend_.allocate_array<float>(R * 2 * B * A);
+  b.xi_hidden = backend_.allocate_array<float>(R * B * xi_layout_.hidden_total());
+  b.xi_out = backend_.allocate_array<float>(R * B * A);
+  b.grad_xi = backend_.allocate_array<float>(R * B * A);
+  b.metrics = backend_.allocate_array<float>(static_cast<std::size_t>(R) * kNumMetrics);
+  backend_.synchronize();
+}
+
+OffGladiusTrainer::~OffGladiusTrainer() = default;
+
+void OffGladiusTrainer::ascent_step(int k) {
+  Buffers& b = *buffers_;
+  const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
+  const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
+  backend_.sample_transitions(
+      b.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
+                         static_cast<std::uint32_t>(k), b.obs_pair.data(), b.batch_action.data(),
+                         b.batch_reward.data(), b.batch_mask.data()});
+  // Q is frozen here: V(s') needs only a forward.
+  backend_.mlp_forward(q_layout_, R, B, b.q_params.data(),
+                       b.obs_pair.data() + static_cast<std::size_t>(B) * d, pair_stride,
+                       b.q_hidden.data(), b.q_out.data());
+  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), b.obs_pair.data(), pair_stride,
+                       b.xi_hidden.data(), b.xi_out.data());
+  AscentArgs ascent;
+  ascent.replicas = R;
+  ascent.batch = B;
+  ascent.actions = num_actions_;
+  ascent.lambda = b.lambda.data();
+  ascent.q_next = b.q_out.data();
+  ascent.xi = b.xi_out.data();
+  ascent.action = b.batch_action.data();
+  ascent.mask = b.batch_mask.data();
+  ascent.grad_xi = b.grad_xi.data();
+  ascent.metrics = b.metrics.data();
+  backend_.soft_bellman_ascent(ascent);
+  backend_.mlp_backward(xi_layout_, R, B, b.xi_params.data(), b.obs_pair.data(), pair_stride,
+                        b.xi_hidden.data(), b.grad_xi.data(), b.xi_grads.data(), nullptr);
+  backend_.adam_step(AdamArgs{R, xi_layout_.stride(), b.xi_params.data(), b.xi_grads.data(),
+                              b.xi_m.data(), b.xi_v.data(), b.xi_step_size.data(), config_.adam,
+                              b.counters.data() + kXiStep});
+}
+
+void OffGladiusTrainer::descent_step() {
+  Buffers& b = *buffers_;
+  const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
+  const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
+  backend_.sample_transitions(
+      b.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
+                         static_cast<std::uint32_t>(config_.xi_steps), b.obs_pair.data(),
+                         b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
+  backend_.mlp_forward(q_layout_, R, 2 * B, b.q_params.data(), b.obs_pair.data(), pair_stride,
+                       b.q_hidden.data(), b.q_out.data());
+  // xi is frozen here.
+  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), b.obs_pair.data(), pair_stride,
+                       b.xi_hidden.data(), b.xi_out.data());
+  DescentArgs descent;
+  descent.replicas = R;
+  descent.batch = B;
+  descent.actions = num_actions_;
+  descent.gamma = config_.gamma;
+  descent.lambda = b.lambda.data();
+  descent.q = b.q_out.data();
+  descent.xi = b.xi_out.data();
+  descent.action = b.batch_action.data();
+  descent.reward = b.batch_reward.data();
+  descent.mask = b.batch_mask.data();
+  descent.grad_q = b.grad_q.data();
+  descent.metrics = b.metrics.data();
+  backend_.soft_bellman_descent(descent);
+  backend_.mlp_backward(q_layout_, R, 2 * B, b.q_params.data(), b.obs_pair.data(), pair_stride,
+                        b.q_hidden.data(), b.grad_q.data(), b.q_grads.data(), nullptr);
+  backend_.adam_step(AdamArgs{R, q_layout_.stride(), b.q_params.data(), b.q_grads.data(),
+                              b.q_m.data(), b.q_v.data(), b.q_step_size.data(), config_.adam,
+                              b.counters.data() + kQStep});
+}
+
+void OffGladiusTrainer::iteration_body() {
+  for (int k = 0; k < config_.xi_steps; ++k) ascent_step(k);
+  descent_step();
+  backend_.increment(buffers_->counters.data() + kIteration);
+}
+
+void OffGladiusTrainer::train(std::int64_t n) {
+  if (n <= 0) return;
+  backend_.repeat("off-gladius-iteration", [this] { iteration_body(); }, n);
+  iteration_ += n;
+}
+
+TrainingMetrics OffGladiusTrainer::read_metrics() {
+  const int R = replicas();
+  Buffers& b = *buffers_;
+  const std::vector<float> raw =
+      download(backend_, b.metrics.data(), static_cast<std::size_t>(R) * kNumMetrics);
+  backend_.fill_zero(b.metrics.data(), raw.size() * sizeof(float));
+  TrainingMetrics m;
+  m.iteration = iteration_;
+  for (int r = 0; r < R; ++r) {
+    const float* x = raw.data() + static_cast<std::size_t>(r) * kNumMetrics;
+    const double descents = std::max(1.0, static_cast<double>(x[kDescentSteps]));
+    const double ascents = std::max(1.0, static_cast<double>(x[kAscentSteps]));
+    m.descent_loss.push_back(x[kDescentLossSum] / descents);
+    m.mean_q.push_back(x[kMeanQSum] / descents);
+    m.ascent_loss.push_back(x[kAscentLossSum] / ascents);
+  }
+  return m;
+}
+
+ReplicaState OffGladiusTrainer::state(int replica) const {
+  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
+  const Buffers& b = *buffers_;
+  const std::size_t qs = q_layout_.stride(), xs = xi_layout_.stride();
+  const std::size_t qo = replica * qs, xo = replica * xs;
+  ReplicaState s;
+  s.q_params = download(backend_, b.q_params.data() + qo, qs);
+  s.q_adam_m = download(backend_, b.q_m.data() + qo, qs);
+  s.q_adam_v = download(backend_, b.q_v.data() + qo, qs);
+  s.xi_params = download(backend_, b.xi_params.data() + xo, xs);
+  s.xi_adam_m = download(backend_, b.xi_m.data() + xo, xs);
+  s.xi_adam_v = download(backend_, b.xi_v.data() + xo, xs);
+  return s;
+}
+
+void OffGladiusTrainer::restore(int replica, const ReplicaState& s) {
+  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
+  const std::size_t qs = q_layout_.stride(), xs = xi_layout_.stride();
+  auto put = [&](float* dst, const std::vector<float>& src, std::size_t n, const char* what) {
+    if (src.size() != n) {
+      throw std::invalid_argument(std::string("restore: ") + what + " has " +
+                                  std::to_string(src.size()) + " floats, expected " +
+                                  std::to_string(n));
+    }
+    backend_.copy_to_device(dst, src.data(), n * sizeof(float));
+  };
+  Buffers& b = *buffers_;
+  put(b.q_params.data() + replica * qs, s.q_params, qs, "q_params");
+  put(b.q_m.data() + replica * qs, s.q_adam_m, qs, "q_adam_m");
+  put(b.q_v.data() + replica * qs, s.q_adam_v, qs, "q_adam_v");
+  put(b.xi_params.data() + replica * xs, s.xi_params, xs, "xi_params");
+  put(b.xi_m.data() + replica * xs, s.xi_adam_m, xs, "xi_adam_m");
+  put(b.xi_v.data() + replica * xs, s.xi_adam_v, xs, "xi_adam_v");
+}
+
+void OffGladiusTrainer::set_iteration(std::int64_t iteration) {
+  if (iteration < 0) throw std::invalid_argument("iteration must be non-negative");
+  const std::vector<std::int64_t> counters = {iteration, iteration, iteration * config_.xi_steps};
+  upload(backend_, buffers_->counters, counters);
+  iteration_ = iteration;
+}
+
+std::vector<float> OffGladiusTrainer::evaluate_q(int replica, const std::vector<float>& obs,
+                                                 int rows) const {
+  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
+  const std::size_t d = static_cast<std::size_t>(q_layout_.spec().input_dim);
+  if (rows <= 0 || obs.size() != rows * d) {
+    throw std::invalid_argument("evaluate_q: expected rows x " + std::to_string(d) +
+                                " observation values");
+  }
+  return evaluate_mlp(backend_, q_layout_,
+                      buffers_->q_params.data() + replica * q_layout_.stride(), obs, rows);
+}
+
+std::vector<float> evaluate_mlp(Backend& backend, const MlpLayout& layout, const float* params,
+                                const std::vector<float>& obs, int rows) {
+  const std::size_t n = static_cast<std::size_t>(rows);
+  auto input = backend.allocate_array<float>(obs.size());
+  auto hidden = backend.allocate_array<float>(std::max<std::size_t>(1, n * layout.hidden_total()));
+  auto output = backend.allocate_array<float>(n * layout.spec().output_dim);
+  backend.copy_to_device(input.data(), obs.data(), obs.size() * sizeof(float));
+  backend.mlp_forward(layout, 1, rows, params, input.data(), 0, hidden.data(), output.data());
+  return download(backend, output.data(), output.size());
+}
+
+}  // namespace gladius

@@ -4,6 +4,9 @@ set(gladius_core_sources
   core/device_buffer.cpp
   core/backend_factory.cpp
   core/off_gladius_config.cpp
+  core/config_json.cpp
   core/off_gladius_trainer.cpp
+  core/atomic_file.cpp
   core/checkpoint.cpp
+  core/tabular_mdp.cpp
 )

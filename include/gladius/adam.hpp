@@ -15,7 +15,8 @@ struct AdamConfig {
 // torch.optim.Adam without weight decay):
 //   m <- b1 m + (1-b1) g;  v <- b2 v + (1-b2) g^2
 //   p <- p - lr * (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps)
-// bias1 = 1 - b1^t and bias2 = 1 - b2^t are passed in, computed once per step.
+// bias1 = 1 - b1^t and bias2 = 1 - b2^t are passed in, computed once per step by
+// adam_bias_correction so that every backend rounds them the same way.
 template <class T>
 GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T beta2, T eps,
                                      T bias1, T bias2) {
@@ -24,6 +25,19 @@ GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T bet
   const T m_hat = m / bias1;
   const T v_hat = v / bias2;
   p -= lr * m_hat / (math_sqrt(v_hat) + eps);
+}
+
+// 1 - beta^t, evaluated in double and rounded to float (t is 1-based).
+GLADIUS_HOST_DEVICE float adam_bias_correction(float beta, long long t) {
+  return static_cast<float>(1.0 - pow(static_cast<double>(beta), static_cast<double>(t)));
+}
+
+// The step size at 1-based step t of a StepSize-like schedule: c1, or c1 / (c2 + t).
+GLADIUS_HOST_DEVICE float scheduled_step_size(float c1, float c2, int inverse_time,
+                                              long long t) {
+  return inverse_time != 0
+             ? static_cast<float>(c1 / (static_cast<double>(c2) + static_cast<double>(t)))
+             : c1;
 }
 
 }  // namespace gladius

@@ -21,7 +21,8 @@ struct Dataset {
 
   std::int64_t size() const { return static_cast<std::int64_t>(action.size()); }
   // Throws std::invalid_argument naming the field and row on inconsistent sizes, non-finite
-  // values or actions outside [0, num_actions).
+  // values, actions outside [0, num_actions), flags other than 0/1, or no transitions at all.
+  // `origin` (a file name, "training dataset") starts the message.
   void validate(const std::string& origin) const;
 };
 
@@ -44,6 +45,10 @@ struct MinariMetadata {
   std::int64_t total_episodes = 0;
   std::int64_t total_steps = 0;
   double mean_episode_return = 0;  // written by gladius; informational
+  // Per-dimension bounds of the Box observation space (obs_dim entries, +-infinity where
+  // unbounded). Empty when writing means unbounded, as for CartPole's velocities.
+  std::vector<double> obs_low;
+  std::vector<double> obs_high;
 };
 
 // Reads a Minari dataset. `path` is the dataset folder, its data/ folder, or main_data.hdf5
@@ -57,7 +62,9 @@ Dataset load_minari(const std::filesystem::path& path, MinariMetadata* metadata 
 void save_minari(const std::filesystem::path& dataset_dir, const std::vector<Episode>& episodes,
                  const MinariMetadata& metadata);
 
-// Flattens episodes into transitions (s_t, a_t, r_t, s_{t+1}, term_t, trunc_t).
+// Flattens episodes into transitions (s_t, a_t, r_t, s_{t+1}, term_t, trunc_t), in episode
+// order. Throws std::invalid_argument naming the episode and field when an episode's arrays
+// disagree in length, or when the result fails Dataset::validate.
 Dataset flatten_episodes(const std::vector<Episode>& episodes, int obs_dim, int num_actions);
 
 }  // namespace gladius

@@ -71,4 +71,9 @@ class OffGladiusTrainer {
   std::unique_ptr<Buffers> buffers_;
 };
 
+// Forward of one network (params on the backend) over host observations; returns
+// rows x output_dim values on the host.
+std::vector<float> evaluate_mlp(Backend& backend, const MlpLayout& layout, const float* params,
+                                const std::vector<float>& obs, int rows);
+
 }  // namespace gladius

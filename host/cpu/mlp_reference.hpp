@@ -1,0 +1,76 @@
+// The CPU reference MLP (Eigen), templated on the scalar so that tests run it in float64.
+//
+// Forward, for layer l with weights W (out x in, row-major) and bias b:
+//   Y = X W^T + b, then ReLU on every hidden layer (not the output layer).
+// Backward, with G = dL/dY of the layer (after the ReLU mask for hidden layers):
+//   dW = G^T X,  db = column sums of G,  dX = G W,  and dX *= [X > 0] when X is a ReLU output.
+#pragma once
+
+#include <Eigen/Dense>
+#include <cstddef>
+#include <vector>
+
+#include "gladius/mlp.hpp"
+
+namespace gladius::cpu {
+
+template <class T>
+using RowMatrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+template <class T>
+using ConstRowMap = Eigen::Map<const RowMatrix<T>>;
+template <class T>
+using RowMap = Eigen::Map<RowMatrix<T>>;
+
+// Forward of one replica over `rows` rows: hidden receives rows * hidden_total() activations
+// (layer l at rows * hidden_offset(l)), output rows x output_dim.
+template <class T>
+void mlp_forward_reference(const MlpLayout& layout, int rows, const T* params, const T* input,
+                           T* hidden, T* output) {
+  const T* x = input;
+  const int last = layout.num_layers() - 1;
+  for (int l = 0; l <= last; ++l) {
+    const LayerSlice& layer = layout.layers()[l];
+    T* y = l == last ? output : hidden + static_cast<std::size_t>(rows) * layout.hidden_offset(l);
+    ConstRowMap<T> xm(x, rows, layer.in);
+    ConstRowMap<T> w(params + layer.weight_offset, layer.out, layer.in);
+    Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> b(params + layer.bias_offset,
+                                                              layer.out);
+    RowMap<T> ym(y, rows, layer.out);
+    ym.noalias() = xm * w.transpose();
+    ym.rowwise() += b;
+    if (l != last) ym = ym.cwiseMax(T(0));
+    x = y;
+  }
+}
+
+// Backward of one replica: grad_params (layout.stride(), overwritten; padding stays 0) and,
+// when grad_input is not null, dL/dinput (rows x input_dim).
+template <class T>
+void mlp_backward_reference(const MlpLayout& layout, int rows, const T* params, const T* input,
+                            const T* hidden, const T* grad_output, T* grad_params,
+                            T* grad_input) {
+  std::fill(grad_params, grad_params + layout.stride(), T(0));
+  const int last = layout.num_layers() - 1;
+  RowMatrix<T> g = ConstRowMap<T>(grad_output, rows, layout.layers()[last].out);
+  RowMatrix<T> g_prev;
+  for (int l = last; l >= 0; --l) {
+    const LayerSlice& layer = layout.layers()[l];
+    const T* x = l == 0 ? input
+                        : hidden + static_cast<std::size_t>(rows) * layout.hidden_offset(l - 1);
+    ConstRowMap<T> xm(x, rows, layer.in);
+    ConstRowMap<T> w(params + layer.weight_offset, layer.out, layer.in);
+    RowMap<T>(grad_params + layer.weight_offset, layer.out, layer.in).noalias() =
+        g.transpose() * xm;
+    Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>(grad_params + layer.bias_offset, layer.out) =
+        g.colwise().sum();
+    if (l == 0 && grad_input == nullptr) break;
+    g_prev.noalias() = g * w;
+    if (l == 0) {
+      RowMap<T>(grad_input, rows, layer.in) = g_prev;
+    } else {
+      g = (xm.array() > T(0)).select(g_prev, T(0));
+    }
+  }
+}
+
+}  // namespace gladius::cpu
