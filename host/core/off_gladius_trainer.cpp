@@ -187,7 +187,7 @@ void OffGladiusTrainer::ascent_step(int k) {
                         b.xi_hidden.data(), b.grad_xi.data(), b.xi_grads.data(), nullptr);
   backend_.adam_step(AdamArgs{R, xi_layout_.stride(), b.xi_params.data(), b.xi_grads.data(),
                               b.xi_m.data(), b.xi_v.data(), b.xi_step_size.data(), config_.adam,
-                              b.counters.data() + kXiStep});
+                              b.counters.data() + kXiStep, b.counters.data() + kIteration});
 }
 
 void OffGladiusTrainer::descent_step() {
@@ -221,7 +221,7 @@ void OffGladiusTrainer::descent_step() {
                         b.q_hidden.data(), b.grad_q.data(), b.q_grads.data(), nullptr);
   backend_.adam_step(AdamArgs{R, q_layout_.stride(), b.q_params.data(), b.q_grads.data(),
                               b.q_m.data(), b.q_v.data(), b.q_step_size.data(), config_.adam,
-                              b.counters.data() + kQStep});
+                              b.counters.data() + kQStep, b.counters.data() + kIteration});
 }
 
 void OffGladiusTrainer::iteration_body() {

@@ -19,6 +19,8 @@
 namespace gladius {
 namespace {
 
+constexpr std::ptrdiff_t kParallelAdamFloats = 1 << 16;
+
 void require(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("cpu backend: ") + what);
 }
@@ -119,17 +121,21 @@ class CpuBackend final : public Backend {
   }
 
   void adam_step(const AdamArgs& a) override {
-    require(a.replicas > 0 && a.params && a.grads && a.m && a.v && a.step_size && a.step,
+    require(a.replicas > 0 && a.params && a.grads && a.m && a.v && a.step_size && a.step &&
+                a.schedule_clock,
             "adam_step got an empty or null argument");
     const long long t = *a.step + 1;
+    const long long clock = *a.schedule_clock + 1;
     const float bias1 = adam_bias_correction(a.config.beta1, t);
     const float bias2 = adam_bias_correction(a.config.beta2, t);
     const auto n = static_cast<std::ptrdiff_t>(a.stride);
     for (int r = 0; r < a.replicas; ++r) {
       const StepSize& s = a.step_size[r];
-      const float lr = scheduled_step_size(s.c1, s.c2, s.inverse_time, t);
+      const float lr = scheduled_step_size(s.c1, s.c2, s.inverse_time, clock);
       const std::size_t base = r * a.stride;
-#pragma omp parallel for num_threads(threads_) schedule(static)
+      // Threads pay off only for large buffers; small networks stay on one.
+      const int threads = n >= kParallelAdamFloats ? threads_ : 1;
+#pragma omp parallel for num_threads(threads) schedule(static)
       for (std::ptrdiff_t i = 0; i < n; ++i) {
         const std::size_t k = base + static_cast<std::size_t>(i);
         adam_update<float>(a.params[k], a.m[k], a.v[k], a.grads[k], lr, a.config.beta1,

@@ -32,7 +32,7 @@ GLADIUS_HOST_DEVICE float adam_bias_correction(float beta, long long t) {
   return static_cast<float>(1.0 - pow(static_cast<double>(beta), static_cast<double>(t)));
 }
 
-// The step size at 1-based step t of a StepSize-like schedule: c1, or c1 / (c2 + t).
+// The step size at 1-based time t of a StepSize-like schedule: c1, or c1 / (c2 + t).
 GLADIUS_HOST_DEVICE float scheduled_step_size(float c1, float c2, int inverse_time,
                                               long long t) {
   return inverse_time != 0

@@ -134,7 +134,11 @@ struct AscentArgs {
 };
 
 // One Adam step (Kingma & Ba, with bias correction) over R x stride floats. Reads the
-// network's step counter t0 = *step, uses t = t0 + 1, and leaves *step = t0 + 1.
+// network's step counter t0 = *step, uses t = t0 + 1 for the bias correction, and leaves
+// *step = t0 + 1. The step-size schedule runs on its own clock, the ascent-descent iteration
+// (paper Algorithm 1 indexes both tau_1,t and tau_2,t by the iteration t): lr = c1, or
+// c1 / (c2 + *schedule_clock + 1). Keeping xi's schedule on the iteration clock (not on its
+// xi_steps-times-faster step count) keeps xi faster than Q, which the saddle point needs.
 struct AdamArgs {
   int replicas = 0;
   std::size_t stride = 0;
@@ -144,7 +148,8 @@ struct AdamArgs {
   float* v = nullptr;
   const StepSize* step_size = nullptr;  // R
   AdamConfig config;
-  std::int64_t* step = nullptr;         // one counter
+  std::int64_t* step = nullptr;                   // one counter
+  const std::int64_t* schedule_clock = nullptr;  // one counter: iterations completed
 };
 
 enum class BackendKind { kCpu, kCuda };

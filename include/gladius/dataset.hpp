@@ -39,7 +39,7 @@ struct Episode {
 // Dataset-level facts written to / read from metadata.json.
 struct MinariMetadata {
   std::string dataset_id = "gladius/dataset-v0";
-  std::string env_id;             // "" when unknown
+  std::string env_id;  // "" when unknown
   int obs_dim = 0;
   int num_actions = 0;
   std::int64_t total_episodes = 0;

@@ -31,6 +31,7 @@ TEST(Adam, BackendMatchesTheFormulaOverManySteps) {
   auto m = backend->allocate_array<float>(kReplicas * kStride);
   auto v = backend->allocate_array<float>(kReplicas * kStride);
   auto step = backend->allocate_array<std::int64_t>(1);
+  auto clock = backend->allocate_array<std::int64_t>(1);
   auto sizes = backend->allocate_array<StepSize>(kReplicas);
   const StepSize host_sizes[kReplicas] = {{1e-2f, 0.0f, 0, 0}, {0.5f, 10.0f, 1, 0}};
   backend->copy_to_device(sizes.data(), host_sizes, sizeof(host_sizes));
@@ -43,7 +44,8 @@ TEST(Adam, BackendMatchesTheFormulaOverManySteps) {
     const auto g = test::random_vector<float>(init.size(), 100 + t);
     backend->copy_to_device(grads.data(), g.data(), g.size() * sizeof(float));
     backend->adam_step(AdamArgs{kReplicas, kStride, params.data(), grads.data(), m.data(),
-                                v.data(), sizes.data(), cfg, step.data()});
+                                v.data(), sizes.data(), cfg, step.data(), clock.data()});
+    backend->increment(clock.data());
     for (std::size_t i = 0; i < p.size(); ++i) {
       const StepSize& s = host_sizes[i / kStride];
       const double lr = s.inverse_time ? s.c1 / (double(s.c2) + t) : s.c1;
