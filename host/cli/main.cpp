@@ -1,1 +1,26 @@
-int main() { return 0; }
+// gladius: train Off-GLADIUS on offline datasets, inspect learned Q-functions.
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <iostream>
+
+#include "gladius/version.hpp"
+#include "host/cli/commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"gladius " GLADIUS_VERSION_STRING
+               ": Off-GLADIUS offline reinforcement learning on GPU and CPU"};
+  app.set_version_flag("--version", GLADIUS_VERSION_STRING);
+  app.require_subcommand(1);
+  gladius::cli::register_train_command(app);
+  gladius::cli::register_q_command(app);
+  gladius::cli::register_tabular_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "gladius: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -11,7 +11,9 @@ std::unique_ptr<Backend> make_cuda_backend(int /*device*/) {
       "this gladius was built without CUDA: reconfigure with -DGLADIUS_CUDA=ON on a machine "
       "with the CUDA toolkit, or use --backend cpu");
 }
-bool cuda_available() { return false; }
+bool cuda_available() {
+  return false;
+}
 #endif
 
 std::unique_ptr<Backend> make_backend(std::string_view name) {

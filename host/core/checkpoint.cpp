@@ -48,14 +48,10 @@ MlpSpec spec_from_json(const nlohmann::json& j) {
 
 void save_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
   const MlpLayout q(c.q_spec), xi(c.xi_spec);
-  nlohmann::json header = {{"format", "gladius-checkpoint"},
-                           {"q_spec", spec_json(c.q_spec)},
-                           {"xi_spec", spec_json(c.xi_spec)},
-                           {"config", config_to_json(c.config)},
-                           {"iteration", c.iteration},
-                           {"replicas", c.replicas.size()},
-                           {"q_stride", q.stride()},
-                           {"xi_stride", xi.stride()}};
+  nlohmann::json header = {{"format", "gladius-checkpoint"},  {"q_spec", spec_json(c.q_spec)},
+                           {"xi_spec", spec_json(c.xi_spec)}, {"config", config_to_json(c.config)},
+                           {"iteration", c.iteration},        {"replicas", c.replicas.size()},
+                           {"q_stride", q.stride()},          {"xi_stride", xi.stride()}};
   const std::string header_text = header.dump();
   std::string out(kMagic, sizeof(kMagic));
   put(out, kCheckpointVersion);

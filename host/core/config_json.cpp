@@ -40,9 +40,8 @@ OffGladiusConfig config_from_json(const nlohmann::json& j) {
   c.log_every = j.at("log_every").get<std::int64_t>();
   c.replicas.clear();
   for (const auto& r : j.at("replicas")) {
-    c.replicas.push_back(ReplicaConfig{r.at("seed").get<std::uint64_t>(),
-                                       r.at("lr_q").get<float>(), r.at("lr_xi").get<float>(),
-                                       r.at("lambda").get<float>()});
+    c.replicas.push_back(ReplicaConfig{r.at("seed").get<std::uint64_t>(), r.at("lr_q").get<float>(),
+                                       r.at("lr_xi").get<float>(), r.at("lambda").get<float>()});
   }
   return c;
 }

@@ -14,8 +14,7 @@ std::size_t align_up(std::size_t n) {
 
 void MlpSpec::validate() const {
   if (input_dim <= 0) {
-    throw std::invalid_argument("MLP input_dim must be positive, got " +
-                                std::to_string(input_dim));
+    throw std::invalid_argument("MLP input_dim must be positive, got " + std::to_string(input_dim));
   }
   if (output_dim <= 0) {
     throw std::invalid_argument("MLP output_dim must be positive, got " +

@@ -25,7 +25,9 @@ void check(bool ok, const std::string& field, const std::string& value,
   }
 }
 
-bool positive_finite(float x) { return std::isfinite(x) && x > 0; }
+bool positive_finite(float x) {
+  return std::isfinite(x) && x > 0;
+}
 
 }  // namespace
 
@@ -51,8 +53,7 @@ void OffGladiusConfig::validate() const {
     const std::string prefix = replicas.size() == 1 ? "" : "replica[" + str(i) + "].";
     check(positive_finite(r.lr_q), prefix + "lr_q", str(r.lr_q), "a positive learning rate");
     check(positive_finite(r.lr_xi), prefix + "lr_xi", str(r.lr_xi), "a positive learning rate");
-    check(positive_finite(r.lambda), prefix + "lambda", str(r.lambda),
-          "a positive temperature");
+    check(positive_finite(r.lambda), prefix + "lambda", str(r.lambda), "a positive temperature");
   }
 }
 
@@ -108,9 +109,9 @@ OffGladiusConfig load_config_toml(const std::filesystem::path& file, OffGladiusC
     throw std::invalid_argument(where + ": not valid TOML: " + e.what());
   }
   static const std::set<std::string> kKnown = {
-      "gamma",     "batch",      "xi_steps",    "iterations", "hidden",     "init_gain",
-      "log_every", "schedule",   "schedule_c2", "adam_beta1", "adam_beta2", "adam_eps",
-      "seed",      "lr_q",       "lr_xi",       "lambda",     "replica"};
+      "gamma",     "batch",    "xi_steps",    "iterations", "hidden",     "init_gain",
+      "log_every", "schedule", "schedule_c2", "adam_beta1", "adam_beta2", "adam_eps",
+      "seed",      "lr_q",     "lr_xi",       "lambda",     "replica"};
   for (const auto& [key, value] : *root) {
     if (!kKnown.count(key)) {
       throw std::invalid_argument(where + ": unknown key '" + key +

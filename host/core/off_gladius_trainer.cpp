@@ -68,8 +68,7 @@ struct OffGladiusTrainer::Buffers {
   DeviceArray<float> metrics;
 };
 
-OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data,
-                                     OffGladiusConfig config)
+OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffGladiusConfig config)
     : backend_(backend),
       config_(std::move(config)),
       q_layout_(MlpSpec{data.obs_dim, config_.hidden, data.num_actions}),
@@ -101,7 +100,7 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data,
   std::vector<float> mask(n);
   for (std::size_t i = 0; i < n; ++i) mask[i] = data.terminated[i] != 0 ? 0.0f : 1.0f;
   upload(backend_, b.mask, mask);
-  b.view = DatasetView{data.size(),  data.obs_dim,    b.obs.data(), b.next_obs.data(),
+  b.view = DatasetView{data.size(),     data.obs_dim,    b.obs.data(), b.next_obs.data(),
                        b.action.data(), b.reward.data(), b.mask.data()};
 
   const std::size_t qs = q_layout_.stride() * R, xs = xi_layout_.stride() * R;
@@ -232,7 +231,8 @@ void OffGladiusTrainer::iteration_body() {
 
 void OffGladiusTrainer::train(std::int64_t n) {
   if (n <= 0) return;
-  backend_.repeat("off-gladius-iteration", [this] { iteration_body(); }, n);
+  backend_.repeat(
+      "off-gladius-iteration", [this] { iteration_body(); }, n);
   iteration_ += n;
 }
 
@@ -305,8 +305,8 @@ std::vector<float> OffGladiusTrainer::evaluate_q(int replica, const std::vector<
     throw std::invalid_argument("evaluate_q: expected rows x " + std::to_string(d) +
                                 " observation values");
   }
-  return evaluate_mlp(backend_, q_layout_,
-                      buffers_->q_params.data() + replica * q_layout_.stride(), obs, rows);
+  return evaluate_mlp(backend_, q_layout_, buffers_->q_params.data() + replica * q_layout_.stride(),
+                      obs, rows);
 }
 
 std::vector<float> evaluate_mlp(Backend& backend, const MlpLayout& layout, const float* params,

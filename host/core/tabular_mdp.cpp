@@ -16,13 +16,12 @@ class PhiloxStream {
  public:
   explicit PhiloxStream(std::uint64_t key) : key_(key) {}
   double uniform() {  // [0, 1)
-    const Philox4x32 out = philox4x32_10(
-        Philox4x32{{static_cast<std::uint32_t>(count_), static_cast<std::uint32_t>(count_ >> 32),
-                    0x74616275u, 0}},
-        key_);
+    const Philox4x32 out =
+        philox4x32_10(Philox4x32{{static_cast<std::uint32_t>(count_),
+                                  static_cast<std::uint32_t>(count_ >> 32), 0x74616275u, 0}},
+                      key_);
     ++count_;
-    return (static_cast<double>(out.v[0] >> 5) * 67108864.0 + (out.v[1] >> 6)) /
-           9007199254740992.0;
+    return (static_cast<double>(out.v[0] >> 5) * 67108864.0 + (out.v[1] >> 6)) / 9007199254740992.0;
   }
   double gaussian() {
     const double u1 = 1.0 - uniform(), u2 = uniform();
@@ -43,8 +42,8 @@ std::vector<float> one_hot(int state, int states) {
   return v;
 }
 
-TabularMdp TabularMdp::random(int states, int actions, std::uint64_t seed,
-                              double max_termination, double reward_noise) {
+TabularMdp TabularMdp::random(int states, int actions, std::uint64_t seed, double max_termination,
+                              double reward_noise) {
   if (states < 1 || actions < 1) throw std::invalid_argument("tabular MDP needs states, actions");
   TabularMdp m;
   m.states = states;
@@ -72,8 +71,8 @@ TabularMdp TabularMdp::random(int states, int actions, std::uint64_t seed,
 TabularMdp TabularMdp::empirical(const Dataset& data, int states, int actions) {
   if (data.obs_dim != states || data.num_actions != actions) {
     throw std::invalid_argument("empirical MDP: dataset is not one-hot over " +
-                                std::to_string(states) + " states and " +
-                                std::to_string(actions) + " actions");
+                                std::to_string(states) + " states and " + std::to_string(actions) +
+                                " actions");
   }
   TabularMdp m;
   m.states = states;
@@ -107,9 +106,8 @@ TabularMdp TabularMdp::empirical(const Dataset& data, int states, int actions) {
     m.reward[k] /= count[k];
     m.termination[k] /= count[k];
     for (int t = 0; t < states; ++t) {
-      m.transition[k * states + t] = continuing[k] > 0 ? m.transition[k * states + t] /
-                                                             continuing[k]
-                                                       : 1.0 / states;
+      m.transition[k * states + t] =
+          continuing[k] > 0 ? m.transition[k * states + t] / continuing[k] : 1.0 / states;
     }
   }
   return m;

@@ -73,8 +73,7 @@ class CpuBackend final : public Backend {
                     const float* input, std::size_t input_replica_stride, const float* hidden,
                     const float* grad_output, float* grad_params, float* grad_input) override {
     require(replicas > 0 && rows > 0, "mlp_backward needs replicas > 0 and rows > 0");
-    require(params && input && grad_output && grad_params &&
-                (hidden || layout.hidden_total() == 0),
+    require(params && input && grad_output && grad_params && (hidden || layout.hidden_total() == 0),
             "mlp_backward got a null array");
     const std::size_t hidden_stride = static_cast<std::size_t>(rows) * layout.hidden_total();
     const std::size_t out_stride = static_cast<std::size_t>(rows) * layout.spec().output_dim;
@@ -156,9 +155,9 @@ class CpuBackend final : public Backend {
       float* s = a.obs_pair + r * 2 * batch * dim;
       float* s_next = s + batch * dim;
       for (std::size_t i = 0; i < batch; ++i) {
-        const std::size_t j = sample_index(a.seeds[r], iteration, a.stream,
-                                           static_cast<std::uint32_t>(i),
-                                           static_cast<std::uint32_t>(d.size));
+        const std::size_t j =
+            sample_index(a.seeds[r], iteration, a.stream, static_cast<std::uint32_t>(i),
+                         static_cast<std::uint32_t>(d.size));
         std::memcpy(s + i * dim, d.obs + j * dim, dim * sizeof(float));
         std::memcpy(s_next + i * dim, d.next_obs + j * dim, dim * sizeof(float));
         a.action[r * batch + i] = d.action[j];
@@ -168,7 +167,9 @@ class CpuBackend final : public Backend {
     }
   }
 
-  void increment(std::int64_t* counter) override { ++*counter; }
+  void increment(std::int64_t* counter) override {
+    ++*counter;
+  }
 
   void repeat(std::string_view /*key*/, const std::function<void()>& body,
               std::int64_t times) override {
@@ -176,7 +177,9 @@ class CpuBackend final : public Backend {
   }
 
  private:
-  void release(void* data) noexcept override { std::free(data); }
+  void release(void* data) noexcept override {
+    std::free(data);
+  }
 
   template <class F>
   void for_replicas(int replicas, const F& f) {

@@ -33,8 +33,7 @@ void mlp_forward_reference(const MlpLayout& layout, int rows, const T* params, c
     T* y = l == last ? output : hidden + static_cast<std::size_t>(rows) * layout.hidden_offset(l);
     ConstRowMap<T> xm(x, rows, layer.in);
     ConstRowMap<T> w(params + layer.weight_offset, layer.out, layer.in);
-    Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> b(params + layer.bias_offset,
-                                                              layer.out);
+    Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> b(params + layer.bias_offset, layer.out);
     RowMap<T> ym(y, rows, layer.out);
     ym.noalias() = xm * w.transpose();
     ym.rowwise() += b;
@@ -47,16 +46,15 @@ void mlp_forward_reference(const MlpLayout& layout, int rows, const T* params, c
 // when grad_input is not null, dL/dinput (rows x input_dim).
 template <class T>
 void mlp_backward_reference(const MlpLayout& layout, int rows, const T* params, const T* input,
-                            const T* hidden, const T* grad_output, T* grad_params,
-                            T* grad_input) {
+                            const T* hidden, const T* grad_output, T* grad_params, T* grad_input) {
   std::fill(grad_params, grad_params + layout.stride(), T(0));
   const int last = layout.num_layers() - 1;
   RowMatrix<T> g = ConstRowMap<T>(grad_output, rows, layout.layers()[last].out);
   RowMatrix<T> g_prev;
   for (int l = last; l >= 0; --l) {
     const LayerSlice& layer = layout.layers()[l];
-    const T* x = l == 0 ? input
-                        : hidden + static_cast<std::size_t>(rows) * layout.hidden_offset(l - 1);
+    const T* x =
+        l == 0 ? input : hidden + static_cast<std::size_t>(rows) * layout.hidden_offset(l - 1);
     ConstRowMap<T> xm(x, rows, layer.in);
     ConstRowMap<T> w(params + layer.weight_offset, layer.out, layer.in);
     RowMap<T>(grad_params + layer.weight_offset, layer.out, layer.in).noalias() =

@@ -24,9 +24,9 @@ DescentBatchResult<T> descent_batch(int batch, int actions, T gamma, T lambda, c
   for (int i = 0; i < batch; ++i) {
     const std::size_t s_row = static_cast<std::size_t>(i) * actions;
     const std::size_t next_row = static_cast<std::size_t>(batch + i) * actions;
-    const auto row = descent_row<T>(q + s_row, q + next_row, actions, action[i], reward[i],
-                                    mask[i], xi[s_row + action[i]], gamma, lambda, scale,
-                                    grad_q + s_row, grad_q + next_row);
+    const auto row = descent_row<T>(q + s_row, q + next_row, actions, action[i], reward[i], mask[i],
+                                    xi[s_row + action[i]], gamma, lambda, scale, grad_q + s_row,
+                                    grad_q + next_row);
     loss += row.loss;
     q_sum += row.q_sa;
   }

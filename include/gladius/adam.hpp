@@ -18,8 +18,8 @@ struct AdamConfig {
 // bias1 = 1 - b1^t and bias2 = 1 - b2^t are passed in, computed once per step by
 // adam_bias_correction so that every backend rounds them the same way.
 template <class T>
-GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T beta2, T eps,
-                                     T bias1, T bias2) {
+GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T beta2, T eps, T bias1,
+                                     T bias2) {
   m = beta1 * m + (T(1) - beta1) * g;
   v = beta2 * v + (T(1) - beta2) * g * g;
   const T m_hat = m / bias1;
@@ -33,8 +33,7 @@ GLADIUS_HOST_DEVICE float adam_bias_correction(float beta, long long t) {
 }
 
 // The step size at 1-based time t of a StepSize-like schedule: c1, or c1 / (c2 + t).
-GLADIUS_HOST_DEVICE float scheduled_step_size(float c1, float c2, int inverse_time,
-                                              long long t) {
+GLADIUS_HOST_DEVICE float scheduled_step_size(float c1, float c2, int inverse_time, long long t) {
   return inverse_time != 0
              ? static_cast<float>(c1 / (static_cast<double>(c2) + static_cast<double>(t)))
              : c1;

@@ -85,7 +85,7 @@ struct DatasetView {
   const float* next_obs = nullptr;  // size x obs_dim
   const std::int32_t* action = nullptr;
   const float* reward = nullptr;
-  const float* mask = nullptr;      // 1 - terminated
+  const float* mask = nullptr;  // 1 - terminated
 };
 
 // Draw `batch` indices per replica with Philox (gladius/philox.hpp: key = seeds[r], counter =
@@ -94,13 +94,13 @@ struct DatasetView {
 struct SampleArgs {
   int replicas = 0;
   int batch = 0;
-  const std::uint64_t* seeds = nullptr;    // R
-  const std::int64_t* iteration = nullptr; // one counter
+  const std::uint64_t* seeds = nullptr;     // R
+  const std::int64_t* iteration = nullptr;  // one counter
   std::uint32_t stream = 0;
-  float* obs_pair = nullptr;               // R x 2B x obs_dim
-  std::int32_t* action = nullptr;          // R x B
-  float* reward = nullptr;                 // R x B
-  float* mask = nullptr;                   // R x B
+  float* obs_pair = nullptr;       // R x 2B x obs_dim
+  std::int32_t* action = nullptr;  // R x B
+  float* reward = nullptr;         // R x B
+  float* mask = nullptr;           // R x B
 };
 
 // Descent loss-and-gradient (DESIGN.md section 1) for R x B transitions.
@@ -109,14 +109,14 @@ struct DescentArgs {
   int batch = 0;
   int actions = 0;
   float gamma = 0.99f;
-  const float* lambda = nullptr;        // R
-  const float* q = nullptr;             // R x 2B x A: Q(s) rows then Q(s') rows
-  const float* xi = nullptr;            // R x B x A: xi(s)
-  const std::int32_t* action = nullptr; // R x B
-  const float* reward = nullptr;        // R x B
-  const float* mask = nullptr;          // R x B
-  float* grad_q = nullptr;              // R x 2B x A, overwritten (already divided by B)
-  float* metrics = nullptr;             // R x kNumMetrics, accumulated
+  const float* lambda = nullptr;         // R
+  const float* q = nullptr;              // R x 2B x A: Q(s) rows then Q(s') rows
+  const float* xi = nullptr;             // R x B x A: xi(s)
+  const std::int32_t* action = nullptr;  // R x B
+  const float* reward = nullptr;         // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_q = nullptr;               // R x 2B x A, overwritten (already divided by B)
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
 };
 
 // Ascent (xi-regression) loss-and-gradient: D = mean (m V(s') - xi(s)[a])^2.
@@ -124,13 +124,13 @@ struct AscentArgs {
   int replicas = 0;
   int batch = 0;
   int actions = 0;
-  const float* lambda = nullptr;        // R
-  const float* q_next = nullptr;        // R x B x A: Q(s')
-  const float* xi = nullptr;            // R x B x A: xi(s)
-  const std::int32_t* action = nullptr; // R x B
-  const float* mask = nullptr;          // R x B
-  float* grad_xi = nullptr;             // R x B x A, overwritten (already divided by B)
-  float* metrics = nullptr;             // R x kNumMetrics, accumulated
+  const float* lambda = nullptr;         // R
+  const float* q_next = nullptr;         // R x B x A: Q(s')
+  const float* xi = nullptr;             // R x B x A: xi(s)
+  const std::int32_t* action = nullptr;  // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_xi = nullptr;              // R x B x A, overwritten (already divided by B)
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
 };
 
 // One Adam step (Kingma & Ba, with bias correction) over R x stride floats. Reads the
@@ -148,7 +148,7 @@ struct AdamArgs {
   float* v = nullptr;
   const StepSize* step_size = nullptr;  // R
   AdamConfig config;
-  std::int64_t* step = nullptr;                   // one counter
+  std::int64_t* step = nullptr;                  // one counter
   const std::int64_t* schedule_clock = nullptr;  // one counter: iterations completed
 };
 
@@ -177,10 +177,9 @@ class Backend {
   // grad_params (R x stride, overwritten) = sum over rows of d(output . grad_output)/d params;
   // grad_input (R x rows x input_dim, may be null) likewise w.r.t. the input. The reduction
   // over rows is deterministic.
-  virtual void mlp_backward(const MlpLayout& layout, int replicas, int rows,
-                            const float* params, const float* input,
-                            std::size_t input_replica_stride, const float* hidden,
-                            const float* grad_output, float* grad_params,
+  virtual void mlp_backward(const MlpLayout& layout, int replicas, int rows, const float* params,
+                            const float* input, std::size_t input_replica_stride,
+                            const float* hidden, const float* grad_output, float* grad_params,
                             float* grad_input) = 0;
 
   virtual void soft_bellman_descent(const DescentArgs& args) = 0;

@@ -36,7 +36,8 @@ struct Episode {
   std::int64_t length() const { return static_cast<std::int64_t>(actions.size()); }
 };
 
-// Dataset-level facts written to / read from metadata.json.
+// Dataset-level facts written to / read from metadata.json. save_minari needs obs_dim and
+// num_actions and counts total_episodes / total_steps itself; load_minari fills every field.
 struct MinariMetadata {
   std::string dataset_id = "gladius/dataset-v0";
   std::string env_id;  // "" when unknown
@@ -44,7 +45,7 @@ struct MinariMetadata {
   int num_actions = 0;
   std::int64_t total_episodes = 0;
   std::int64_t total_steps = 0;
-  double mean_episode_return = 0;  // written by gladius; informational
+  double mean_episode_return = 0;  // informational; computed from the episodes on save and load
   // Per-dimension bounds of the Box observation space (obs_dim entries, +-infinity where
   // unbounded). Empty when writing means unbounded, as for CartPole's velocities.
   std::vector<double> obs_low;
@@ -52,9 +53,9 @@ struct MinariMetadata {
 };
 
 // Reads a Minari dataset. `path` is the dataset folder, its data/ folder, or main_data.hdf5
-// itself. Supports Minari 0.5 (metadata.json beside data/) and 0.4 (metadata in the HDF5 root
-// attributes). Validates everything; throws std::runtime_error naming file, episode, field and
-// row on any defect.
+// itself. Supports Minari 0.5 (data/metadata.json beside main_data.hdf5) and 0.4 (metadata in
+// the HDF5 root attributes). Validates everything; throws std::runtime_error naming file, episode,
+// field and row on any defect.
 Dataset load_minari(const std::filesystem::path& path, MinariMetadata* metadata = nullptr);
 
 // Writes episodes in the Minari 0.5 layout under `dataset_dir` (data/main_data.hdf5 and

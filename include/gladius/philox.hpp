@@ -53,8 +53,8 @@ GLADIUS_HOST_DEVICE std::uint32_t sample_index(std::uint64_t seed, std::int64_t 
                                                std::uint32_t stream, std::uint32_t row,
                                                std::uint32_t dataset_size) {
   const auto it = static_cast<std::uint64_t>(iteration);
-  const Philox4x32 c{{row, stream, static_cast<std::uint32_t>(it),
-                      static_cast<std::uint32_t>(it >> 32)}};
+  const Philox4x32 c{
+      {row, stream, static_cast<std::uint32_t>(it), static_cast<std::uint32_t>(it >> 32)}};
   return uniform_below(philox4x32_10(c, seed).v[0], dataset_size);
 }
 

@@ -1,8 +1,8 @@
 // The soft-Bellman arithmetic of one row, shared by the CPU backend and the CUDA kernels so that
 // both compute the same function (DESIGN.md section 1).
 //
-//   V(s)   = lambda * logsumexp_a(Q(s,a) / lambda) = M + lambda * log sum_a exp((Q(s,a) - M) / lambda)
-//   pi(a|s) = softmax_a(Q(s,a) / lambda)
+//   V(s)   = lambda * logsumexp_a(Q(s,a) / lambda) = M + lambda * log sum_a exp((Q(s,a) - M) /
+//   lambda) pi(a|s) = softmax_a(Q(s,a) / lambda)
 //
 // Subtracting M = max_a Q keeps every exponent <= 0, so the sum lies in [1, |A|]: finite for any
 // finite Q and any lambda > 0 (tested for |Q| <= 1e4 and lambda in [1e-3, 1e2]).
@@ -57,8 +57,8 @@ struct DescentRowResult {
 // grad_q_s and grad_q_next each receive n values. Requires n <= kMaxActions.
 template <class T>
 GLADIUS_HOST_DEVICE DescentRowResult<T> descent_row(const T* q_s, const T* q_next, int n,
-                                                    int action, T reward, T mask, T xi_sa,
-                                                    T gamma, T lambda, T scale, T* grad_q_s,
+                                                    int action, T reward, T mask, T xi_sa, T gamma,
+                                                    T lambda, T scale, T* grad_q_s,
                                                     T* grad_q_next) {
   const T v_next = soft_policy(q_next, n, lambda, grad_q_next);  // grad_q_next holds pi
   const T q_sa = q_s[action];

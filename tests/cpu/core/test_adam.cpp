@@ -43,8 +43,8 @@ TEST(Adam, BackendMatchesTheFormulaOverManySteps) {
   for (int t = 1; t <= 25; ++t) {
     const auto g = test::random_vector<float>(init.size(), 100 + t);
     backend->copy_to_device(grads.data(), g.data(), g.size() * sizeof(float));
-    backend->adam_step(AdamArgs{kReplicas, kStride, params.data(), grads.data(), m.data(),
-                                v.data(), sizes.data(), cfg, step.data(), clock.data()});
+    backend->adam_step(AdamArgs{kReplicas, kStride, params.data(), grads.data(), m.data(), v.data(),
+                                sizes.data(), cfg, step.data(), clock.data()});
     backend->increment(clock.data());
     for (std::size_t i = 0; i < p.size(); ++i) {
       const StepSize& s = host_sizes[i / kStride];

@@ -31,10 +31,9 @@ TEST(CpuBackend, ForwardAndBackwardTreatReplicasIndependently) {
   backend->copy_to_device(p.data(), params.data(), params.size() * sizeof(float));
   backend->copy_to_device(x.data(), input.data(), input.size() * sizeof(float));
   backend->copy_to_device(g.data(), grad_out.data(), grad_out.size() * sizeof(float));
-  backend->mlp_forward(layout, kReplicas, kRows, p.data(), x.data(), in_stride, h.data(),
-                       y.data());
-  backend->mlp_backward(layout, kReplicas, kRows, p.data(), x.data(), in_stride, h.data(),
-                        g.data(), gp.data(), gx.data());
+  backend->mlp_forward(layout, kReplicas, kRows, p.data(), x.data(), in_stride, h.data(), y.data());
+  backend->mlp_backward(layout, kReplicas, kRows, p.data(), x.data(), in_stride, h.data(), g.data(),
+                        gp.data(), gx.data());
   for (int r = 0; r < kReplicas; ++r) {
     std::vector<float> h1(kRows * layout.hidden_total()), y1(kRows * 3), gp1(layout.stride()),
         gx1(kRows * 5);
@@ -65,8 +64,8 @@ TEST(CpuBackend, SamplerIsDeterministicAndGathersWholeTransitions) {
     mask[i] = static_cast<float>(i % 2);
     action[i] = i % 4;
   }
-  const DatasetView view{kSize, kDim, obs.data(), next.data(), action.data(), reward.data(),
-                         mask.data()};
+  const DatasetView view{kSize,         kDim,          obs.data(), next.data(),
+                         action.data(), reward.data(), mask.data()};
   const std::uint64_t seeds[kReplicas] = {7, 8};
   auto draw = [&](std::int64_t iteration, std::uint32_t stream) {
     std::vector<float> pair(kReplicas * 2 * kBatch * kDim), r(kReplicas * kBatch),
@@ -98,7 +97,8 @@ TEST(CpuBackend, SamplerIsDeterministicAndGathersWholeTransitions) {
 TEST(CpuBackend, RepeatRunsTheBodyAndIncrementCounts) {
   auto backend = make_cpu_backend(1);
   auto counter = backend->allocate_array<std::int64_t>(1);
-  backend->repeat("count", [&] { backend->increment(counter.data()); }, 17);
+  backend->repeat(
+      "count", [&] { backend->increment(counter.data()); }, 17);
   EXPECT_EQ(*counter.data(), 17);
 }
 

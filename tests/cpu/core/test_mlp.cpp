@@ -63,7 +63,8 @@ TEST_P(MlpShapes, ForwardMatchesNaiveLoops) {
   const MlpLayout layout(GetParam().spec);
   const int rows = GetParam().rows;
   const auto p = random_params(layout, 11);
-  const auto x = random_vector<double>(static_cast<std::size_t>(rows) * layout.spec().input_dim, 12);
+  const auto x =
+      random_vector<double>(static_cast<std::size_t>(rows) * layout.spec().input_dim, 12);
   std::vector<double> hidden(rows * layout.hidden_total() + 1);
   std::vector<double> out(static_cast<std::size_t>(rows) * layout.spec().output_dim);
   cpu::mlp_forward_reference<double>(layout, rows, p.data(), x.data(), hidden.data(), out.data());
@@ -92,8 +93,7 @@ TEST_P(MlpShapes, BackwardMatchesCentralDifferences) {
   std::vector<double> out(static_cast<std::size_t>(rows) * out_dim);
   // The scalar whose gradient backward computes: sum of grad_output * output.
   auto objective = [&] {
-    cpu::mlp_forward_reference<double>(layout, rows, p.data(), x.data(), hidden.data(),
-                                       out.data());
+    cpu::mlp_forward_reference<double>(layout, rows, p.data(), x.data(), hidden.data(), out.data());
     double s = 0;
     for (std::size_t i = 0; i < out.size(); ++i) s += g[i] * out[i];
     return s;
@@ -126,11 +126,11 @@ TEST_P(MlpShapes, BackwardMatchesCentralDifferences) {
 
 INSTANTIATE_TEST_SUITE_P(
     Shapes, MlpShapes,
-    ::testing::Values(Shape{MlpSpec{4, {}, 2}, 7},             // linear model
-                      Shape{MlpSpec{3, {5}, 2}, 9},            // one hidden layer
-                      Shape{MlpSpec{6, {7, 5, 6}, 3}, 11},     // three hidden layers
-                      Shape{MlpSpec{8, {16, 16}, 4}, 5},       // the paper's shape, narrowed
-                      Shape{MlpSpec{2, {40}, 1}, 3}));         // wider than input and rows
+    ::testing::Values(Shape{MlpSpec{4, {}, 2}, 7},          // linear model
+                      Shape{MlpSpec{3, {5}, 2}, 9},         // one hidden layer
+                      Shape{MlpSpec{6, {7, 5, 6}, 3}, 11},  // three hidden layers
+                      Shape{MlpSpec{8, {16, 16}, 4}, 5},    // the paper's shape, narrowed
+                      Shape{MlpSpec{2, {40}, 1}, 3}));      // wider than input and rows
 
 TEST(MlpLayout, OffsetsAreAlignedAndDisjoint) {
   const MlpLayout layout(MlpSpec{8, {128, 128}, 4});
@@ -166,8 +166,8 @@ TEST(OrthogonalInit, WeightsAreScaledOrthogonalAndBiasesZero) {
     for (int o = 0; o < l.out; ++o)
       for (int i = 0; i < l.in; ++i) w(o, i) = p[l.weight_offset + o * l.in + i] / gain;
     // Tall: columns orthonormal (W^T W = I); wide: rows orthonormal (W W^T = I).
-    const Eigen::MatrixXd gram = l.out >= l.in ? Eigen::MatrixXd(w.transpose() * w)
-                                               : Eigen::MatrixXd(w * w.transpose());
+    const Eigen::MatrixXd gram =
+        l.out >= l.in ? Eigen::MatrixXd(w.transpose() * w) : Eigen::MatrixXd(w * w.transpose());
     EXPECT_LT((gram - Eigen::MatrixXd::Identity(gram.rows(), gram.cols())).cwiseAbs().maxCoeff(),
               1e-5);
     for (int k = 0; k < l.out; ++k) EXPECT_EQ(p[l.bias_offset + k], 0.0f);

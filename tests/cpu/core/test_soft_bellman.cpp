@@ -30,8 +30,12 @@ long double reference_soft_value(const std::vector<float>& q, long double lambda
 TEST(SoftValue, FiniteAndAccurateAtExtremeValues) {
   const float lambdas[] = {1e-3f, 1e-2f, 0.1f, 1.0f, 10.0f, 100.0f};
   const std::vector<std::vector<float>> rows = {
-      {1e4f, -1e4f, 0.0f, 9999.0f},    {-1e4f, -1e4f, -1e4f, -1e4f}, {1e4f, 1e4f, 1e4f, 1e4f},
-      {-1e4f, -9999.5f, -1e4f, 3.0f},  {0.0f, 0.0f},                 {5e3f},
+      {1e4f, -1e4f, 0.0f, 9999.0f},
+      {-1e4f, -1e4f, -1e4f, -1e4f},
+      {1e4f, 1e4f, 1e4f, 1e4f},
+      {-1e4f, -9999.5f, -1e4f, 3.0f},
+      {0.0f, 0.0f},
+      {5e3f},
       {1e4f, -1e4f, 1e4f, -1e4f, 0.5f, 0.25f, -0.125f, 1e4f}};
   for (float lambda : lambdas) {
     for (const auto& q : rows) {
@@ -94,9 +98,9 @@ TEST(DescentLoss, OutputGradientsMatchCentralDifferences) {
     std::vector<double> grad(b.q.size());
     auto loss = [&] {
       std::vector<double> scratch(b.q.size());
-      return cpu::descent_batch<double>(b.batch, b.actions, gamma, lambda, b.q.data(),
-                                        b.xi.data(), b.action.data(), b.reward.data(),
-                                        b.mask.data(), scratch.data())
+      return cpu::descent_batch<double>(b.batch, b.actions, gamma, lambda, b.q.data(), b.xi.data(),
+                                        b.action.data(), b.reward.data(), b.mask.data(),
+                                        scratch.data())
           .loss;
     };
     cpu::descent_batch<double>(b.batch, b.actions, gamma, lambda, b.q.data(), b.xi.data(),
@@ -175,9 +179,9 @@ TEST_P(NetworkGradients, DescentAndAscentParameterGradients) {
                                        q_hidden.data(), q_out.data());
     cpu::mlp_forward_reference<double>(layout, rows, xi_params.data(), obs_pair.data(),
                                        xi_hidden.data(), xi_out.data());
-    return cpu::descent_batch<double>(rows, b.actions, gamma, lambda, q_out.data(),
-                                      xi_out.data(), b.action.data(), b.reward.data(),
-                                      b.mask.data(), grad_out.data())
+    return cpu::descent_batch<double>(rows, b.actions, gamma, lambda, q_out.data(), xi_out.data(),
+                                      b.action.data(), b.reward.data(), b.mask.data(),
+                                      grad_out.data())
         .loss;
   };
   descent();

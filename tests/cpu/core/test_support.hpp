@@ -44,5 +44,7 @@ inline double relative_error(double a, double b, double floor = 1e-6) {
 
 namespace gladius {
 // Names parameterised shapes in test output.
-inline void PrintTo(const MlpSpec& spec, std::ostream* os) { *os << spec.describe(); }
+inline void PrintTo(const MlpSpec& spec, std::ostream* os) {
+  *os << spec.describe();
+}
 }  // namespace gladius

@@ -1,0 +1,14 @@
+// Parsing of list-valued command-line arguments ("128,128", "none", "3e-4,1e-3").
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace gladius::cli {
+
+// "128,128" -> {128, 128}; "none" or "" -> {} (a linear model). Throws naming `flag`.
+std::vector<int> parse_hidden(const std::string& text, const std::string& flag);
+// "3e-4" or "3e-4,1e-3": positive finite numbers. Throws naming `flag`.
+std::vector<float> parse_positive_list(const std::string& text, const std::string& flag);
+
+}  // namespace gladius::cli

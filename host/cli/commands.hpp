@@ -1,0 +1,13 @@
+// The `gladius` driver's subcommands. Each register_* adds one subcommand to the app; the
+// callbacks throw std::exception with a user-facing message, which main() prints as one line.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace gladius::cli {
+
+void register_train_command(CLI::App& app);
+void register_q_command(CLI::App& app);
+void register_tabular_command(CLI::App& app);
+
+}  // namespace gladius::cli
