@@ -16,8 +16,16 @@ int main(int argc, char** argv) {
   gladius::cli::register_tabular_command(app);
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // One line, like every other error of the driver.
+    std::cerr << "gladius: error: " << e.what() << " (see 'gladius --help')\n";
+    return e.get_exit_code() != 0 ? e.get_exit_code() : 2;
   } catch (const std::exception& e) {
     std::cerr << "gladius: error: " << e.what() << "\n";
     return 1;

@@ -27,7 +27,7 @@ void require(bool ok, const char* what) {
 
 class CpuBackend final : public Backend {
  public:
-  explicit CpuBackend(int threads) : threads_(threads > 0 ? threads : omp_get_num_procs()) {
+  explicit CpuBackend(int threads) : threads_(threads > 0 ? threads : omp_get_max_threads()) {
     Eigen::setNbThreads(threads_);
   }
 

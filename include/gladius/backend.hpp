@@ -206,7 +206,8 @@ class Backend {
   virtual void release(void* data) noexcept = 0;
 };
 
-// The CPU backend (Eigen; OpenMP over the machine's cores). `threads` = 0 uses all cores.
+// The CPU backend (Eigen; OpenMP threads). `threads` = 0 uses OpenMP's default (all cores, or
+// OMP_NUM_THREADS).
 std::unique_ptr<Backend> make_cpu_backend(int threads = 0);
 // The CUDA backend on `device`; throws std::runtime_error when gladius was built without CUDA
 // or no usable GPU is present (the message says which).
