@@ -31,8 +31,15 @@ if(GLADIUS_CUDA)
     set(CMAKE_CUDA_ARCHITECTURES 90)
   endif()
   enable_language(CUDA)
-  set(CMAKE_CUDA_STANDARD 20)
-  set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+  if(CMAKE_VERSION VERSION_LESS 3.26)
+    # CMake < 3.26 knows no CUDA20 dialect for nvcc (and derives one from CXX_STANDARD): ask
+    # nvcc for C++20 directly and tell CMake not to insist on a dialect flag of its own.
+    string(APPEND CMAKE_CUDA_FLAGS " -std=c++20")
+    set(CMAKE_CUDA_STANDARD_REQUIRED OFF)
+  else()
+    set(CMAKE_CUDA_STANDARD 20)
+    set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+  endif()
   find_package(CUDAToolkit REQUIRED)
 endif()
 

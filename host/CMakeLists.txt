@@ -4,13 +4,14 @@ include(core/sources.cmake)
 include(cpu/sources.cmake)
 include(data/sources.cmake)
 include(envs/sources.cmake)
+include(eval/sources.cmake)
 if(GLADIUS_CUDA)
   include(cuda/sources.cmake)
 endif()
 
 add_library(gladius_lib
   ${gladius_core_sources} ${gladius_cpu_sources} ${gladius_data_sources} ${gladius_envs_sources}
-  ${gladius_cuda_sources})
+  ${gladius_eval_sources} ${gladius_cuda_sources})
 add_library(gladius::gladius ALIAS gladius_lib)
 set_target_properties(gladius_lib PROPERTIES OUTPUT_NAME gladius EXPORT_NAME gladius
                       VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
@@ -25,7 +26,7 @@ target_link_libraries(gladius_lib
           ${gladius_envs_libraries})
 if(GLADIUS_CUDA)
   target_compile_definitions(gladius_lib PRIVATE GLADIUS_HAVE_CUDA=1)
-  target_link_libraries(gladius_lib PRIVATE gladius_kernels CUDA::cudart_static CUDA::cublas)
+  target_link_libraries(gladius_lib PRIVATE gladius_kernels CUDA::cudart_static)
 endif()
 gladius_warnings(gladius_lib)
 

@@ -23,7 +23,8 @@ foreach(area_dir IN LISTS gladius_cpu_test_areas)
     GLADIUS_CLI_PATH="$<TARGET_FILE:gladius_cli>")
   add_dependencies(${target} gladius_cli)
   gladius_warnings(${target})
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 120
+                       PROPERTIES TIMEOUT 600 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endforeach()
 
 # GPU suite: tests/gpu/test_*.cpp; each test skips, saying so, when no GPU is usable.
@@ -34,7 +35,9 @@ if(GLADIUS_CUDA)
     target_include_directories(gladius_gpu_tests PRIVATE ${PROJECT_SOURCE_DIR})
     target_link_libraries(gladius_gpu_tests PRIVATE gladius_lib GTest::gtest_main Eigen3::Eigen)
     gladius_warnings(gladius_gpu_tests)
-    gtest_discover_tests(gladius_gpu_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+    # A GPU test that skipped (no GPU) is reported by ctest as skipped, never as passed.
+    gtest_discover_tests(gladius_gpu_tests DISCOVERY_TIMEOUT 120
+                         PROPERTIES TIMEOUT 600 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   endif()
 endif()
 

@@ -9,5 +9,8 @@ namespace gladius::cli {
 void register_train_command(CLI::App& app);
 void register_q_command(CLI::App& app);
 void register_tabular_command(CLI::App& app);
+void register_eval_command(CLI::App& app);
+void register_collect_command(CLI::App& app);
+void register_ppo_command(CLI::App& app);
 
 }  // namespace gladius::cli

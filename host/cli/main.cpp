@@ -14,6 +14,9 @@ int main(int argc, char** argv) {
   gladius::cli::register_train_command(app);
   gladius::cli::register_q_command(app);
   gladius::cli::register_tabular_command(app);
+  gladius::cli::register_eval_command(app);
+  gladius::cli::register_collect_command(app);
+  gladius::cli::register_ppo_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

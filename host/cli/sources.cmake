@@ -5,4 +5,7 @@ set(gladius_cli_sources
   cli/train_command.cpp
   cli/q_command.cpp
   cli/tabular_command.cpp
+  cli/eval_command.cpp
+  cli/collect_command.cpp
+  cli/ppo_command.cpp
 )

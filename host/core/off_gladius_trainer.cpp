@@ -6,6 +6,7 @@
 // Everything stays on the backend; the iteration counter lives there too, so the CUDA backend
 // replays the captured iteration without host work.
 #include <algorithm>
+#include <atomic>
 #include <stdexcept>
 #include <string>
 
@@ -74,6 +75,7 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
       q_layout_(MlpSpec{data.obs_dim, config_.hidden, data.num_actions}),
       xi_layout_(MlpSpec{data.obs_dim, config_.hidden, data.num_actions}),
       num_actions_(data.num_actions),
+      graph_key_(make_graph_key()),
       buffers_(std::make_unique<Buffers>()) {
   config_.validate();
   data.validate("training dataset");
@@ -156,6 +158,12 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
 
 OffGladiusTrainer::~OffGladiusTrainer() = default;
 
+std::string OffGladiusTrainer::make_graph_key() {
+  // A captured iteration bakes in this trainer's buffers: no two trainers may share a key.
+  static std::atomic<std::uint64_t> next_id{0};
+  return "off-gladius-iteration-" + std::to_string(next_id++);
+}
+
 void OffGladiusTrainer::ascent_step(int k) {
   Buffers& b = *buffers_;
   const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
@@ -232,7 +240,7 @@ void OffGladiusTrainer::iteration_body() {
 void OffGladiusTrainer::train(std::int64_t n) {
   if (n <= 0) return;
   backend_.repeat(
-      "off-gladius-iteration", [this] { iteration_body(); }, n);
+      graph_key_, [this] { iteration_body(); }, n);
   iteration_ += n;
 }
 

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "gladius/backend.hpp"
@@ -61,6 +62,7 @@ class OffGladiusTrainer {
  private:
   struct Buffers;
   void iteration_body();
+  static std::string make_graph_key();
 
   Backend& backend_;
   OffGladiusConfig config_;
@@ -68,6 +70,7 @@ class OffGladiusTrainer {
   MlpLayout xi_layout_;
   int num_actions_ = 0;
   std::int64_t iteration_ = 0;
+  std::string graph_key_;
   std::unique_ptr<Buffers> buffers_;
 };
 

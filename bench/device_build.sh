@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Builds the CUDA configuration HERE (the GPU machine has no package registry) into
+# build-device/ and collects the shared libraries its binaries need beyond the base system into
+# build-device/libs/, so that build-device/ can be carried to the GPU machine and run there
+# with LD_LIBRARY_PATH=build-device/libs (bench/device_run.sh sets it).
+#
+#   bench/device_build.sh [extra cmake args...]      (from the repository root)
+#
+# Links with --as-needed so that libraries nothing calls (e.g. cuBLAS, ~700 MB with cublasLt)
+# do not become dependencies. The carried tree must stay under the device tool's 64 MiB.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=build-device
+jobs=${JOBS:-1}
+
+cmake -S . -B "$build" -DGLADIUS_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 -DGLADIUS_WERROR=ON \
+  -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_EXE_LINKER_FLAGS="-Wl,--as-needed" -DCMAKE_SHARED_LINKER_FLAGS="-Wl,--as-needed" \
+  "$@"
+cmake --build "$build" -j"$jobs" --target gladius_lib gladius_cli gladius_gpu_tests \
+  gladius_gpu_bench
+# CPU test binaries too, when their sources build (they are not required for the GPU run).
+for t in $(cmake --build "$build" --target help | sed -n 's/^\.\.\. \(gladius_[a-z_]*_tests\)$/\1/p'); do
+  [ "$t" = gladius_gpu_tests ] && continue
+  cmake --build "$build" -j"$jobs" --target "$t" || echo "note: $t did not build; skipped"
+done
+
+mkdir -p "$build/libs"
+# The base system of the GPU machine: glibc and the loader; libcuda comes from its driver.
+base='^(linux-vdso|ld-linux|libc\.|libm\.|libdl\.|libpthread\.|librt\.|libresolv\.|libcuda\.)'
+# Everything but build-device/libs itself.
+binaries=$(find "$build" -maxdepth 3 -path "$build/libs" -prune -o -type f -perm -u+x \( \
+  -name 'gladius' -o -name 'gladius_*_tests' -o -name 'gladius_*_bench' \) -print)
+gladius_libs=$(find "$build" -maxdepth 3 -path "$build/libs" -prune -o -type f \
+  -name 'libgladius.so*' -print)
+binaries="$binaries $gladius_libs"
+for bin in $binaries; do
+  ldd "$bin" | awk '/=> \// {print $1, $3}' | while read -r name path; do
+    if [[ ! "$name" =~ $base && "$path" != "$PWD/$build/libs/"* ]]; then
+      cp -L "$path" "$build/libs/$name"
+    fi
+  done
+done
+for lib in $gladius_libs; do
+  soname=$(objdump -p "$lib" | awk '/SONAME/ {print $2}')
+  cp -L "$lib" "$build/libs/${soname:-$(basename "$lib")}"
+done
+echo "collected into $build/libs:"
+ls -la "$build/libs"
+for bin in $binaries; do
+  if LD_LIBRARY_PATH="$build/libs" ldd "$bin" | grep -q 'not found'; then
+    echo "WARNING: $bin still misses:"; LD_LIBRARY_PATH="$build/libs" ldd "$bin" | grep 'not found'
+  fi
+done
+# What the device tool would carry: binaries + libs (object files are not needed there).
+size=$(du -cb "$build/libs" $binaries 2>/dev/null | tail -1 | cut -f1)
+echo "binaries + libs: $((size / 1048576)) MiB (carry limit 64 MiB)"

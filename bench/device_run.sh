@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Runs on the GPU machine (from the repository root, build-device/ carried there by
+# bench/device_build.sh): GPU tests, compute-sanitizer memcheck and racecheck on the GPU tests,
+# then the benchmarks as JSON, all into $OUT (default ./device-out).
+#
+#   bench/device_run.sh [gtest filter for the sanitizer runs, default: fast cases only]
+set -uo pipefail
+cd "$(dirname "$0")/.."
+build=build-device
+out=${OUT:-device-out}
+mkdir -p "$out"
+export LD_LIBRARY_PATH="$PWD/$build/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+status=0
+
+nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm \
+  --format=csv | tee "$out/gpu.txt"
+git rev-parse HEAD 2>/dev/null | tee "$out/commit.txt" || true
+
+echo "== GPU tests"
+"$build/tests/gladius_gpu_tests" --gtest_output="json:$out/gpu_tests.json" 2>&1 |
+  tee "$out/gpu_tests.log" | tail -40
+[ "${PIPESTATUS[0]}" -eq 0 ] || status=1
+
+# compute-sanitizer ships with the CUDA toolkit, which the GPU machine may lack.
+sanitizer=$(command -v compute-sanitizer || ls -d /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1 || true)
+# Small shapes only: the sanitizers slow kernels down by 10-100x. Every kernel is covered.
+filter=${1:-'Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/3:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/5:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/7:CudaStepKernels.*:CudaBackendTest.BadShapesAreRefused'}
+if [ -n "$sanitizer" ] && [ -x "$sanitizer" ]; then
+  for tool in memcheck racecheck; do
+    echo "== compute-sanitizer --tool $tool"
+    timeout "${SANITIZER_TIMEOUT:-150}" "$sanitizer" --tool "$tool" --error-exitcode 99 \
+      "$build/tests/gladius_gpu_tests" \
+      --gtest_filter="$filter" >"$out/sanitizer_$tool.log" 2>&1
+    rc=$?
+    tail -5 "$out/sanitizer_$tool.log"
+    [ "$rc" -eq 0 ] || { echo "compute-sanitizer $tool: exit $rc"; status=1; }
+  done
+else
+  echo "compute-sanitizer not found (no CUDA toolkit under /usr/local/cuda*/bin): skipped" |
+    tee "$out/sanitizer_skipped.txt"
+fi
+
+echo "== benchmarks"
+timeout "${BENCH_TIMEOUT:-240}" "$build/bench/gladius_gpu_bench" --benchmark_format=json --benchmark_out="$out/gpu_bench.json" \
+  --benchmark_out_format=json --benchmark_repetitions=${REPS:-5} \
+  --benchmark_report_aggregates_only=true --benchmark_format=console 2>&1 |
+  tee "$out/gpu_bench.log" | grep -E 'median|^Benchmark|ERROR' | head -80
+
+if python3 -c 'import torch; assert torch.cuda.is_available()' 2>/dev/null; then
+  echo "== PyTorch reference"
+  timeout "${TORCH_TIMEOUT:-200}" python3 bench/pytorch_reference.py ${TORCH_ARGS:-} >"$out/pytorch_reference.jsonl" 2>"$out/pytorch_reference.err"
+  grep -v '^\[' "$out/pytorch_reference.jsonl" | cut -c1-200
+else
+  echo "PyTorch with CUDA not available here: reference skipped" | tee "$out/pytorch_skipped.txt"
+fi
+exit $status

@@ -1,0 +1,116 @@
+// gladius eval: mean, std, min and max episode return and mean length of a policy in an
+// environment: a trained Q network's greedy or softmax policy, a reference policy, or PPO.
+// Episode i starts from reset(seed + i), so the numbers are a pure function of the seed.
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "gladius/backend.hpp"
+#include "gladius/checkpoint.hpp"
+#include "gladius/envs.hpp"
+#include "gladius/evaluation.hpp"
+#include "host/cli/commands.hpp"
+
+namespace gladius::cli {
+namespace {
+
+struct EvalOptions {
+  std::string env, policy, checkpoint, backend = "cpu";
+  int episodes = 10;
+  std::uint64_t seed = 0;
+  int replica = 0;
+  int num_envs = 64;
+  std::optional<float> lambda;
+  bool json = false;
+};
+
+void run_eval(const EvalOptions& o) {
+  if (o.episodes < 1) throw std::invalid_argument("--episodes must be at least 1");
+  if (o.num_envs < 1) throw std::invalid_argument("--num-envs must be at least 1");
+  make_env(o.env);  // an unknown id fails first, naming the known ones
+  const int slots = std::min(o.episodes, o.num_envs);
+  const bool q_policy = o.policy == "greedy" || o.policy == "softmax";
+  std::unique_ptr<Backend> backend;
+  std::unique_ptr<BatchPolicy> policy;
+  std::string described = o.policy;
+  if (q_policy) {
+    if (o.checkpoint.empty()) {
+      throw std::invalid_argument("--policy " + o.policy +
+                                  " acts on a trained Q network: pass --checkpoint FILE or a run "
+                                  "folder written by 'gladius train'");
+    }
+    const auto file = resolve_checkpoint(o.checkpoint);
+    const Checkpoint c = load_checkpoint(file);
+    const int replicas = static_cast<int>(c.replicas.size());
+    if (o.replica < 0 || o.replica >= replicas) {
+      throw std::invalid_argument("--replica " + std::to_string(o.replica) +
+                                  " is out of range: " + file.string() + " holds replicas 0.." +
+                                  std::to_string(replicas - 1));
+    }
+    check_q_network_fits(c.q_spec, o.env, file.string());
+    const float lambda = o.lambda.value_or(c.config.replicas.at(o.replica).lambda);
+    backend = make_backend(o.backend);
+    policy = make_q_policy(*backend, MlpLayout(c.q_spec), c.replicas[o.replica].q_params,
+                           parse_q_policy_kind(o.policy), lambda, slots);
+    described = policy->name() + " of replica " + std::to_string(o.replica) + " in " +
+                file.string() + " (iteration " + std::to_string(c.iteration) + ")";
+  } else {
+    if (!o.checkpoint.empty()) {
+      throw std::invalid_argument(
+          "--checkpoint is read by --policy greedy or softmax only, not "
+          "by --policy " +
+          o.policy);
+    }
+    if (o.lambda) throw std::invalid_argument("--lambda applies to --policy softmax only");
+    policy = make_batch_policy(o.policy, o.env, slots);
+  }
+  const EvaluationSummary s = evaluate_policy(o.env, *policy, o.episodes, o.seed);
+  if (o.json) {
+    const nlohmann::json j = {{"mean", s.mean},
+                              {"std", s.std},
+                              {"min", s.min},
+                              {"max", s.max},
+                              {"mean_length", s.mean_length},
+                              {"episodes", s.episodes}};
+    std::cout << j.dump() << "\n";
+    return;
+  }
+  std::cout << o.env << ": " << described << ", " << s.episodes << " episodes from seed " << o.seed
+            << "\n"
+            << std::fixed << std::setprecision(2) << "mean " << s.mean << "  std " << s.std
+            << "  min " << s.min << "  max " << s.max << "  mean_length " << s.mean_length << "\n";
+}
+
+}  // namespace
+
+void register_eval_command(CLI::App& app) {
+  auto o = std::make_shared<EvalOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval", "Evaluate a policy: mean, std, min, max return and mean length over episodes");
+  cmd->add_option("--env", o->env, "CartPole-v1, Acrobot-v1 or LunarLander-v3")->required();
+  cmd->add_option("--policy", o->policy,
+                  "greedy | softmax (a trained Q, needs --checkpoint), random, heuristic, "
+                  "heuristic:EPS (random action with probability EPS), ppo:FILE (from 'gladius "
+                  "ppo', sampled)")
+      ->required();
+  cmd->add_option("--episodes", o->episodes, "Episodes to run (default 10)");
+  cmd->add_option("--seed", o->seed, "Episode i starts from reset(seed + i) (default 0)");
+  cmd->add_option("--checkpoint", o->checkpoint, "Checkpoint file, or a run folder (its latest)");
+  cmd->add_option("--replica", o->replica, "Which replica of the checkpoint (default 0)");
+  cmd->add_option("--lambda", o->lambda,
+                  "Softmax temperature (default: the replica's training lambda)");
+  cmd->add_option("--backend", o->backend, "cpu or cuda: where the Q network runs")
+      ->check(CLI::IsMember({"cpu", "cuda"}));
+  cmd->add_option("--num-envs", o->num_envs,
+                  "Environment copies run at once, their Q values in one forward (default 64)");
+  cmd->add_flag("--json", o->json,
+                "Print one JSON object: mean, std, min, max, mean_length, episodes");
+  cmd->callback([o] { run_eval(*o); });
+}
+
+}  // namespace gladius::cli

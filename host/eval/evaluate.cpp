@@ -1,0 +1,54 @@
+// Episode returns of a policy and their statistics.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "gladius/evaluation.hpp"
+#include "host/eval/episode_runner.hpp"
+
+namespace gladius {
+
+EvaluationSummary summarize_episodes(std::vector<double> returns,
+                                     std::vector<std::int64_t> lengths) {
+  if (returns.empty() || returns.size() != lengths.size()) {
+    throw std::invalid_argument("summarize_episodes: needs as many lengths as returns, at least 1");
+  }
+  EvaluationSummary s;
+  s.episodes = static_cast<int>(returns.size());
+  const double n = static_cast<double>(returns.size());
+  s.mean = std::accumulate(returns.begin(), returns.end(), 0.0) / n;
+  double squares = 0;
+  for (double r : returns) squares += (r - s.mean) * (r - s.mean);
+  s.std = std::sqrt(squares / n);
+  s.min = *std::min_element(returns.begin(), returns.end());
+  s.max = *std::max_element(returns.begin(), returns.end());
+  s.mean_length =
+      static_cast<double>(std::accumulate(lengths.begin(), lengths.end(), std::int64_t{0})) / n;
+  s.returns = std::move(returns);
+  s.lengths = std::move(lengths);
+  return s;
+}
+
+EvaluationSummary evaluate_policy(std::string_view env_id, BatchPolicy& policy, int episodes,
+                                  std::uint64_t seed) {
+  if (episodes < 1) {
+    throw std::invalid_argument("evaluation needs at least 1 episode, got " +
+                                std::to_string(episodes));
+  }
+  const auto n = static_cast<std::size_t>(episodes);
+  std::vector<double> returns(n, 0.0);
+  std::vector<std::int64_t> lengths(n, 0);
+  std::int64_t started = 0;
+  eval::EpisodeHooks hooks;
+  hooks.may_start = [&] { return started < episodes ? (++started, true) : false; };
+  hooks.on_step = [&](const eval::StepRecord& r) {
+    returns[static_cast<std::size_t>(r.episode)] += r.reward;
+    ++lengths[static_cast<std::size_t>(r.episode)];
+  };
+  eval::run_episodes(env_id, policy, episodes, seed, hooks);
+  return summarize_episodes(std::move(returns), std::move(lengths));
+}
+
+}  // namespace gladius

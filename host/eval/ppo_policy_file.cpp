@@ -1,0 +1,137 @@
+// The PPO policy file: versioned header, parameters, checksum (layout in gladius/ppo.hpp).
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+
+#include "gladius/ppo.hpp"
+#include "host/core/atomic_file.hpp"
+#include "host/eval/fnv1a.hpp"
+
+namespace gladius {
+namespace {
+
+constexpr char kMagic[8] = {'G', 'L', 'A', 'D', 'P', 'P', 'O', '\0'};
+
+template <class T>
+void put(std::string& out, const T& value) {
+  out.append(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+
+nlohmann::json spec_json(const MlpSpec& s) {
+  return {{"input_dim", s.input_dim}, {"hidden", s.hidden}, {"output_dim", s.output_dim}};
+}
+
+MlpSpec spec_from_json(const nlohmann::json& j) {
+  MlpSpec s;
+  s.input_dim = j.at("input_dim").get<int>();
+  s.hidden = j.at("hidden").get<std::vector<int>>();
+  s.output_dim = j.at("output_dim").get<int>();
+  s.validate();
+  return s;
+}
+
+[[noreturn]] void fail(const std::filesystem::path& file, const std::string& what) {
+  throw std::runtime_error(file.string() + ": " + what);
+}
+
+}  // namespace
+
+void save_ppo_policy(const std::filesystem::path& file, const PpoPolicyFile& p) {
+  const MlpLayout policy(p.policy_spec), value(p.value_spec);
+  if (p.policy_params.size() != policy.stride() || p.value_params.size() != value.stride()) {
+    throw std::invalid_argument("save_ppo_policy: parameter count does not match the networks");
+  }
+  const nlohmann::json header = {{"format", "gladius-ppo-policy"},
+                                 {"env_id", p.env_id},
+                                 {"activation", "relu"},
+                                 {"policy_spec", spec_json(p.policy_spec)},
+                                 {"value_spec", spec_json(p.value_spec)},
+                                 {"policy_stride", policy.stride()},
+                                 {"value_stride", value.stride()},
+                                 {"steps", p.steps},
+                                 {"episodes", p.episodes},
+                                 {"recent_mean_return", p.recent_mean_return},
+                                 {"target_return", p.target_return},
+                                 {"reached_target", p.reached_target},
+                                 {"seed", p.seed}};
+  const std::string header_text = header.dump();
+  std::string out(kMagic, sizeof(kMagic));
+  put(out, kPpoPolicyVersion);
+  put(out, static_cast<std::uint64_t>(header_text.size()));
+  out += header_text;
+  out.append(reinterpret_cast<const char*>(p.policy_params.data()),
+             p.policy_params.size() * sizeof(float));
+  out.append(reinterpret_cast<const char*>(p.value_params.data()),
+             p.value_params.size() * sizeof(float));
+  put(out, eval::fnv1a64(out.data(), out.size()));
+  write_file_atomically(file, out);
+}
+
+PpoPolicyFile load_ppo_policy(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) fail(file, "cannot open the PPO policy (does it exist and is it readable?)");
+  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  constexpr std::size_t kFixed = sizeof(kMagic) + sizeof(std::uint32_t) + sizeof(std::uint64_t);
+  std::uint64_t stored = 0;
+  if (data.size() < kFixed + sizeof(stored) ||
+      std::memcmp(data.data(), kMagic, sizeof(kMagic)) != 0) {
+    fail(file, "not a gladius PPO policy (bad magic); pass a file written by 'gladius ppo'");
+  }
+  std::uint32_t version = 0;
+  std::memcpy(&version, data.data() + sizeof(kMagic), sizeof(version));
+  if (version != kPpoPolicyVersion) {
+    fail(file, "PPO policy format version " + std::to_string(version) +
+                   " is not supported (this gladius reads version " +
+                   std::to_string(kPpoPolicyVersion) + ")");
+  }
+  std::memcpy(&stored, data.data() + data.size() - sizeof(stored), sizeof(stored));
+  if (eval::fnv1a64(data.data(), data.size() - sizeof(stored)) != stored) {
+    fail(file, "checksum mismatch: the PPO policy is truncated or corrupted");
+  }
+  std::uint64_t header_size = 0;
+  std::memcpy(&header_size, data.data() + sizeof(kMagic) + sizeof(version), sizeof(header_size));
+  if (header_size > data.size() - kFixed - sizeof(stored)) fail(file, "header length is invalid");
+  PpoPolicyFile p;
+  std::size_t policy_stride = 0, value_stride = 0;
+  try {
+    const auto h = nlohmann::json::parse(data.substr(kFixed, header_size));
+    p.env_id = h.at("env_id").get<std::string>();
+    p.policy_spec = spec_from_json(h.at("policy_spec"));
+    p.value_spec = spec_from_json(h.at("value_spec"));
+    policy_stride = h.at("policy_stride").get<std::size_t>();
+    value_stride = h.at("value_stride").get<std::size_t>();
+    p.steps = h.at("steps").get<std::int64_t>();
+    p.episodes = h.at("episodes").get<std::int64_t>();
+    p.recent_mean_return = h.at("recent_mean_return").is_number()
+                               ? h.at("recent_mean_return").get<double>()
+                               : std::nan("");
+    p.target_return = h.at("target_return").get<double>();
+    p.reached_target = h.at("reached_target").get<bool>();
+    p.seed = h.at("seed").get<std::uint64_t>();
+  } catch (const nlohmann::json::exception& e) {
+    fail(file, std::string("header is malformed: ") + e.what());
+  } catch (const std::invalid_argument& e) {
+    fail(file, std::string("header names an invalid network: ") + e.what());
+  }
+  if (MlpLayout(p.policy_spec).stride() != policy_stride ||
+      MlpLayout(p.value_spec).stride() != value_stride) {
+    fail(file, "parameter layout in the header does not match its network shapes");
+  }
+  if (data.size() !=
+      kFixed + header_size + (policy_stride + value_stride) * sizeof(float) + sizeof(stored)) {
+    fail(file, "size does not match its header");
+  }
+  const char* floats = data.data() + kFixed + header_size;
+  p.policy_params.resize(policy_stride);
+  p.value_params.resize(value_stride);
+  std::memcpy(p.policy_params.data(), floats, policy_stride * sizeof(float));
+  std::memcpy(p.value_params.data(), floats + policy_stride * sizeof(float),
+              value_stride * sizeof(float));
+  return p;
+}
+
+}  // namespace gladius

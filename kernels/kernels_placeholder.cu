@@ -1,1 +1,0 @@
-// Replaced by the kernels of the CUDA backend.

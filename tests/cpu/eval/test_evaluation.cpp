@@ -1,0 +1,174 @@
+// Evaluation: determinism per seed, independence from the batching, the statistics, and the
+// policies of a Q network (greedy picks the argmax, softmax samples pi^Q).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "eval_test_support.hpp"
+#include "gladius/backend.hpp"
+#include "gladius/envs.hpp"
+#include "gladius/evaluation.hpp"
+#include "gladius/policies.hpp"
+#include "gladius/soft_bellman.hpp"
+
+namespace gladius {
+namespace {
+
+EvaluationSummary evaluate(const char* env, const char* spec, int episodes, std::uint64_t seed,
+                           int slots) {
+  auto policy = make_batch_policy(spec, env, slots);
+  return evaluate_policy(env, *policy, episodes, seed);
+}
+
+TEST(Evaluation, SameSeedSameNumbersOtherSeedOthers) {
+  for (const char* env : {"CartPole-v1", "Acrobot-v1", "LunarLander-v3"}) {
+    SCOPED_TRACE(env);
+    const auto a = evaluate(env, "heuristic:0.3", 6, 11, 4);
+    const auto b = evaluate(env, "heuristic:0.3", 6, 11, 4);
+    const auto c = evaluate(env, "heuristic:0.3", 6, 12, 4);
+    EXPECT_EQ(a.returns, b.returns);
+    EXPECT_EQ(a.lengths, b.lengths);
+    EXPECT_NE(a.returns, c.returns);
+    // Seed 12 runs the episodes of seed 11 shifted by one: episode i uses seed S + i.
+    for (int i = 0; i + 1 < 6; ++i) EXPECT_EQ(c.returns[i], a.returns[i + 1]);
+  }
+}
+
+TEST(Evaluation, OutcomeDoesNotDependOnHowManyEpisodesRunAtOnce) {
+  const auto one = evaluate("LunarLander-v3", "random", 9, 3, 1);
+  const auto four = evaluate("LunarLander-v3", "random", 9, 3, 4);
+  const auto all = evaluate("LunarLander-v3", "random", 9, 3, 64);
+  EXPECT_EQ(one.returns, four.returns);
+  EXPECT_EQ(one.returns, all.returns);
+  EXPECT_EQ(one.lengths, all.lengths);
+}
+
+TEST(Evaluation, EpisodesMatchSingleEnvironmentRollouts) {
+  // Episode i of an evaluation is run_episode with a policy and environment seeded by S + i.
+  const auto s = evaluate("Acrobot-v1", "heuristic:0.2", 5, 40, 3);
+  auto env = make_env("Acrobot-v1");
+  for (int i = 0; i < 5; ++i) {
+    auto policy = make_policy("heuristic:0.2", "Acrobot-v1", 40 + i);
+    const EpisodeOutcome o = run_episode(*env, *policy, 40 + i);
+    EXPECT_EQ(s.returns[i], o.total_reward) << "episode " << i;
+    EXPECT_EQ(s.lengths[i], o.length) << "episode " << i;
+  }
+}
+
+TEST(Evaluation, Statistics) {
+  const EvaluationSummary s = summarize_episodes({1.0, 2.0, 6.0}, {10, 20, 30});
+  EXPECT_EQ(s.episodes, 3);
+  EXPECT_DOUBLE_EQ(s.mean, 3.0);
+  EXPECT_DOUBLE_EQ(s.std, std::sqrt(14.0 / 3.0));  // population std, as numpy's default
+  EXPECT_DOUBLE_EQ(s.min, 1.0);
+  EXPECT_DOUBLE_EQ(s.max, 6.0);
+  EXPECT_DOUBLE_EQ(s.mean_length, 20.0);
+  EXPECT_THROW(summarize_episodes({}, {}), std::invalid_argument);
+  auto policy = make_batch_policy("random", "CartPole-v1", 2);
+  EXPECT_THROW(evaluate_policy("CartPole-v1", *policy, 0, 0), std::invalid_argument);
+}
+
+TEST(Evaluation, ReferencePoliciesScoreAsDocumented) {
+  EXPECT_NEAR(evaluate("CartPole-v1", "random", 200, 0, 64).mean, 22.6, 3.0);
+  EXPECT_EQ(evaluate("CartPole-v1", "heuristic", 5, 0, 5).mean, 500.0);
+}
+
+TEST(Evaluation, SpecParserNamesTheAcceptedForms) {
+  for (const char* spec : {"bogus", "heuristic:2", "ppo:", "greedy", "softmax"}) {
+    try {
+      make_batch_policy(spec, "CartPole-v1", 1);
+      ADD_FAILURE() << spec << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(spec), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(make_batch_policy("random", "Pong-v5", 1), std::invalid_argument);
+}
+
+// Q(s) = W s + b with W rows chosen so that action 1 scores theta + 0.5 theta_dot: the greedy
+// policy of this Q is the CartPole controller.
+Checkpoint controller_checkpoint() {
+  return test::linear_q_checkpoint(4, 2, {0, 0, 0, 0, 0, 0, 1.0f, 0.5f}, {0, 0});
+}
+
+TEST(QPolicy, GreedyPicksTheArgmax) {
+  auto backend = make_cpu_backend(1);
+  // Three actions over a 2-d observation: Q = (x0, x1, -x0 - x1 + 0.5).
+  const Checkpoint c = test::linear_q_checkpoint(2, 3, {1, 0, 0, 1, -1, -1}, {0, 0, 0.5f});
+  auto policy = make_q_policy(*backend, MlpLayout(c.q_spec), c.replicas[0].q_params,
+                              QPolicyKind::kGreedy, 1.0f, 5);
+  const std::vector<float> obs = {2, 1, 1, 3, -1, -2, 0, 0, 7, 7};
+  const std::vector<std::uint8_t> active = {1, 1, 1, 1, 0};
+  std::vector<int> actions(5, -1);
+  policy->act(obs, active, actions);
+  EXPECT_EQ(actions, (std::vector<int>{0, 1, 2, 2, -1}));  // inactive row untouched
+  // Ties go to the lowest action: Q = (0.25, 0.25, 0) at x = (0.25, 0.25).
+  const std::vector<float> tie = {0.25f, 0.25f, 0, 0, 0, 0, 0, 0, 0, 0};
+  policy->act(tie, std::vector<std::uint8_t>{1, 0, 0, 0, 0}, actions);
+  EXPECT_EQ(actions[0], 0);
+}
+
+TEST(QPolicy, GreedyOfAControllerShapedQScoresLikeTheController) {
+  auto backend = make_cpu_backend(1);
+  const Checkpoint c = controller_checkpoint();
+  auto greedy = make_q_policy(*backend, MlpLayout(c.q_spec), c.replicas[0].q_params,
+                              QPolicyKind::kGreedy, 1.0f, 4);
+  const auto q = evaluate_policy("CartPole-v1", *greedy, 4, 5);
+  const auto h = evaluate("CartPole-v1", "heuristic", 4, 5, 4);
+  EXPECT_EQ(q.returns, h.returns);
+  EXPECT_EQ(q.mean, 500.0);
+}
+
+TEST(QPolicy, SoftmaxSamplesPiAndIsSeeded) {
+  auto backend = make_cpu_backend(1);
+  // Constant Q = (0, 1, 2) with lambda 1: pi = softmax(0, 1, 2).
+  const Checkpoint c = test::linear_q_checkpoint(2, 3, {0, 0, 0, 0, 0, 0}, {0, 1, 2});
+  const MlpLayout layout(c.q_spec);
+  std::vector<float> pi(3);
+  const float q[3] = {0, 1, 2};
+  soft_policy(q, 3, 1.0f, pi.data());
+  constexpr int kSlots = 50, kSteps = 200;
+  auto a =
+      make_q_policy(*backend, layout, c.replicas[0].q_params, QPolicyKind::kSoftmax, 1.0f, kSlots);
+  auto b =
+      make_q_policy(*backend, layout, c.replicas[0].q_params, QPolicyKind::kSoftmax, 1.0f, kSlots);
+  for (int i = 0; i < kSlots; ++i) {
+    a->begin_episode(i, 100 + static_cast<std::uint64_t>(i));
+    b->begin_episode(i, 100 + static_cast<std::uint64_t>(i));
+  }
+  const std::vector<float> obs(2 * kSlots, 0.0f);
+  const std::vector<std::uint8_t> active(kSlots, 1);
+  std::vector<int> xa(kSlots), xb(kSlots);
+  std::vector<int> counts(3, 0);
+  for (int t = 0; t < kSteps; ++t) {
+    a->act(obs, active, xa);
+    b->act(obs, active, xb);
+    ASSERT_EQ(xa, xb);
+    for (int x : xa) ++counts.at(static_cast<std::size_t>(x));
+  }
+  const double n = kSlots * kSteps;
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(counts[k] / n, pi[k], 0.015) << "action " << k;
+}
+
+TEST(QPolicy, RefusesAMismatchedNetwork) {
+  const Checkpoint c = controller_checkpoint();
+  try {
+    check_q_network_fits(c.q_spec, "LunarLander-v3", "ckpt");
+    ADD_FAILURE() << "accepted a CartPole Q for LunarLander";
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("obs dim 4"), std::string::npos) << m;
+    EXPECT_NE(m.find("obs dim 8"), std::string::npos) << m;
+    EXPECT_NE(m.find("4 actions"), std::string::npos) << m;
+  }
+  EXPECT_NO_THROW(check_q_network_fits(c.q_spec, "CartPole-v1", "ckpt"));
+  auto backend = make_cpu_backend(1);
+  EXPECT_THROW(make_q_policy(*backend, MlpLayout(c.q_spec), std::vector<float>(3, 0.0f),
+                             QPolicyKind::kGreedy, 1.0f, 1),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace gladius

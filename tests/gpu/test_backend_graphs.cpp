@@ -1,0 +1,209 @@
+// CudaBackend behaviour beyond single kernels: repeat() graph replay equals eager launches,
+// bad shapes are refused with std::invalid_argument, host work inside a captured body is
+// refused, and the Off-GLADIUS trainer agrees with the CPU backend.
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "gladius/backend.hpp"
+#include "gladius/dataset.hpp"
+#include "gladius/off_gladius_config.hpp"
+#include "gladius/off_gladius_trainer.hpp"
+#include "gladius/soft_bellman.hpp"
+#include "tests/gpu/gpu_test_support.hpp"
+
+namespace gladius {
+namespace {
+
+using gpu_test::bit_equal;
+using gpu_test::download;
+using gpu_test::relative_error;
+using gpu_test::upload;
+
+Dataset random_dataset(int n, int obs_dim, int actions, std::mt19937_64& rng) {
+  Dataset d;
+  d.obs_dim = obs_dim;
+  d.num_actions = actions;
+  d.obs = gpu_test::random_floats(std::size_t(n) * obs_dim, rng);
+  d.next_obs = gpu_test::random_floats(std::size_t(n) * obs_dim, rng);
+  d.reward = gpu_test::random_floats(n, rng, -1.0f, 1.0f);
+  std::uniform_int_distribution<int> pick(0, actions - 1);
+  std::bernoulli_distribution end(0.05);
+  for (int i = 0; i < n; ++i) {
+    d.action.push_back(pick(rng));
+    d.terminated.push_back(end(rng) ? 1 : 0);
+    d.truncated.push_back(end(rng) ? 1 : 0);
+  }
+  return d;
+}
+
+OffGladiusConfig small_config() {
+  OffGladiusConfig c;
+  c.batch = 256;
+  c.xi_steps = 3;
+  c.hidden = {64, 64};
+  c.iterations = 200;
+  c.replicas = {ReplicaConfig{11, 3e-4f, 3e-3f, 1.0f}, ReplicaConfig{12, 3e-4f, 3e-4f, 0.1f},
+                ReplicaConfig{13, 1e-3f, 3e-3f, 0.5f}};
+  return c;
+}
+
+class CudaBackendTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    GLADIUS_REQUIRE_CUDA();
+    cuda_ = make_cuda_backend(0);
+    seed_ = gpu_test::fresh_seed();
+  }
+  std::unique_ptr<Backend> cuda_;
+  std::uint64_t seed_ = 0;
+};
+
+TEST_F(CudaBackendTest, RepeatReplayEqualsEagerLaunches) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const Dataset data = random_dataset(5000, 4, 2, rng);
+  const OffGladiusConfig config = small_config();
+  OffGladiusTrainer graphed(*cuda_, data, config);
+  OffGladiusTrainer eager(*cuda_, data, config);
+  graphed.train(40);                            // one eager run, one capture, 39 replays
+  graphed.train(10);                            // 10 replays of the cached graph
+  for (int i = 0; i < 50; ++i) eager.train(1);  // times = 1: always eager, never captured
+  for (int r = 0; r < graphed.replicas(); ++r) {
+    const ReplicaState a = graphed.state(r), b = eager.state(r);
+    EXPECT_TRUE(bit_equal(a.q_params, b.q_params)) << "replica " << r;
+    EXPECT_TRUE(bit_equal(a.xi_params, b.xi_params)) << "replica " << r;
+    EXPECT_TRUE(bit_equal(a.q_adam_v, b.q_adam_v)) << "replica " << r;
+    EXPECT_TRUE(gpu_test::all_finite(a.q_params));
+  }
+  const TrainingMetrics ma = graphed.read_metrics(), mb = eager.read_metrics();
+  EXPECT_EQ(ma.descent_loss, mb.descent_loss);
+  EXPECT_EQ(ma.ascent_loss, mb.ascent_loss);
+}
+
+TEST_F(CudaBackendTest, TrainerAgreesWithCpuBackend) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const Dataset data = random_dataset(5000, 4, 2, rng);
+  const OffGladiusConfig config = small_config();
+  auto cpu = make_cpu_backend();
+  OffGladiusTrainer on_gpu(*cuda_, data, config);
+  OffGladiusTrainer on_cpu(*cpu, data, config);
+  // Same initial parameters on both (orthogonal init runs on the host).
+  for (int r = 0; r < on_gpu.replicas(); ++r)
+    ASSERT_TRUE(bit_equal(on_gpu.state(r).q_params, on_cpu.state(r).q_params));
+  // A few iterations: both backends compute the same function, so the parameters agree to
+  // float rounding.
+  on_gpu.train(5);
+  on_cpu.train(5);
+  for (int r = 0; r < on_gpu.replicas(); ++r) {
+    SCOPED_TRACE("replica " + std::to_string(r) + " after 5 iterations");
+    EXPECT_LE(relative_error(on_gpu.state(r).q_params, on_cpu.state(r).q_params), 1e-5);
+    EXPECT_LE(relative_error(on_gpu.state(r).xi_params, on_cpu.state(r).xi_params), 1e-5);
+  }
+  on_gpu.read_metrics();
+  on_cpu.read_metrics();
+  // A few hundred iterations on identical batches: the losses still agree to 1e-3. The raw
+  // parameters drift further apart: Adam divides each coordinate's step by its gradient's RMS,
+  // so coordinates whose gradient is ~0 take lr-sized steps steered by rounding noise (lr up
+  // to 3e-3 here) without changing the networks' outputs on the data.
+  on_gpu.train(config.iterations - 5);
+  on_cpu.train(config.iterations - 5);
+  const TrainingMetrics mg = on_gpu.read_metrics(), mc = on_cpu.read_metrics();
+  for (int r = 0; r < on_gpu.replicas(); ++r) {
+    SCOPED_TRACE("replica " + std::to_string(r));
+    EXPECT_LE(relative_error(on_gpu.state(r).q_params, on_cpu.state(r).q_params), 2e-2);
+    EXPECT_LE(relative_error(on_gpu.state(r).xi_params, on_cpu.state(r).xi_params), 2e-1);
+    EXPECT_NEAR(mg.descent_loss[r], mc.descent_loss[r], 1e-3 * std::abs(mc.descent_loss[r]) + 1e-5);
+    EXPECT_NEAR(mg.ascent_loss[r], mc.ascent_loss[r], 1e-3 * std::abs(mc.ascent_loss[r]) + 1e-5);
+    EXPECT_NEAR(mg.mean_q[r], mc.mean_q[r], 1e-3 * std::abs(mc.mean_q[r]) + 1e-5);
+  }
+}
+
+TEST_F(CudaBackendTest, RepeatRefusesHostWorkInsideTheBodyAndRecovers) {
+  auto counter = upload(*cuda_, std::vector<std::int64_t>{0});
+  std::int64_t host = 0;
+  auto body = [&] {
+    cuda_->increment(counter.data());
+    cuda_->copy_to_host(&host, counter.data(), sizeof(host));
+  };
+  // The eager first run is legal; the capture of the second is not.
+  EXPECT_THROW(cuda_->repeat("host-read", body, 3), std::logic_error);
+  cuda_->repeat(
+      "count", [&] { cuda_->increment(counter.data()); }, 5);
+  EXPECT_EQ(download(*cuda_, counter)[0], 1 + 5);
+}
+
+TEST_F(CudaBackendTest, BadShapesAreRefused) {
+  const MlpLayout layout(MlpSpec{8, {128, 128}, 4});
+  const MlpLayout wide(MlpSpec{8, {300}, 4});
+  auto params = cuda_->allocate_array<float>(layout.stride());
+  auto wide_params = cuda_->allocate_array<float>(wide.stride());
+  auto buf = cuda_->allocate_array<float>(1 << 16);
+  float* p = params.data();
+  float* x = buf.data();
+  EXPECT_THROW(cuda_->mlp_forward(layout, 1, 0, p, x, 0, x, x), std::invalid_argument);
+  EXPECT_THROW(cuda_->mlp_forward(layout, 0, 8, p, x, 0, x, x), std::invalid_argument);
+  EXPECT_THROW(cuda_->mlp_forward(layout, 1, 8, nullptr, x, 0, x, x), std::invalid_argument);
+  EXPECT_THROW(cuda_->mlp_forward(layout, 1, 8, p, x, 0, nullptr, x), std::invalid_argument);
+  EXPECT_THROW(cuda_->mlp_forward(wide, 1, 8, wide_params.data(), x, 0, x, x),
+               std::invalid_argument);
+  EXPECT_THROW(cuda_->mlp_backward(layout, 1, -3, p, x, 0, x, x, x, nullptr),
+               std::invalid_argument);
+  EXPECT_THROW(cuda_->mlp_backward(layout, 1, 8, p, x, 0, x, nullptr, x, nullptr),
+               std::invalid_argument);
+  try {
+    cuda_->mlp_forward(wide, 1, 8, wide_params.data(), x, 0, x, x);
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("hidden[0]"), std::string::npos) << e.what();
+  }
+
+  auto lambda = upload(*cuda_, std::vector<float>{1.0f});
+  auto action = cuda_->allocate_array<std::int32_t>(1024);
+  DescentArgs d;
+  d.replicas = 1;
+  d.batch = 16;
+  d.actions = kMaxActions + 1;
+  d.lambda = lambda.data();
+  d.q = d.xi = d.reward = d.mask = x;
+  d.grad_q = d.metrics = x;
+  d.action = action.data();
+  EXPECT_THROW(cuda_->soft_bellman_descent(d), std::invalid_argument);
+  d.actions = 4;
+  d.batch = 0;
+  EXPECT_THROW(cuda_->soft_bellman_descent(d), std::invalid_argument);
+  d.batch = 16;
+  d.grad_q = nullptr;
+  EXPECT_THROW(cuda_->soft_bellman_descent(d), std::invalid_argument);
+
+  AscentArgs a;
+  a.replicas = 1;
+  a.batch = 16;
+  a.actions = 0;
+  a.lambda = lambda.data();
+  a.q_next = a.xi = a.mask = x;
+  a.grad_xi = a.metrics = x;
+  a.action = action.data();
+  EXPECT_THROW(cuda_->soft_bellman_ascent(a), std::invalid_argument);
+
+  AdamArgs adam;
+  adam.replicas = 1;
+  adam.stride = 32;
+  adam.params = adam.m = adam.v = x;
+  adam.grads = x;
+  EXPECT_THROW(cuda_->adam_step(adam), std::invalid_argument);  // null step_size, step
+
+  DatasetView view;
+  SampleArgs s;
+  s.replicas = 1;
+  s.batch = 4;
+  EXPECT_THROW(cuda_->sample_transitions(view, s), std::invalid_argument);  // empty dataset
+  EXPECT_THROW(cuda_->increment(nullptr), std::invalid_argument);
+  cuda_->synchronize();  // nothing bad was enqueued
+}
+
+}  // namespace
+}  // namespace gladius
