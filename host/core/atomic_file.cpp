@@ -11,6 +11,11 @@
 namespace gladius {
 
 void write_file_atomically(const std::filesystem::path& file, std::string_view content) {
+  // A missing folder is created, as `mkdir -p` would.
+  if (file.has_parent_path()) {
+    std::error_code ec;
+    std::filesystem::create_directories(file.parent_path(), ec);
+  }
   const std::filesystem::path tmp =
       file.string() + ".tmp." + std::to_string(static_cast<long>(::getpid()));
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
