@@ -25,7 +25,7 @@ namespace {
 
 inline constexpr int kGradTile = 64;     // dW tile edge (outputs x inputs)
 inline constexpr int kGradChunk = 32;    // rows staged per __syncthreads
-inline constexpr int kSliceRows = 128;   // rows per partial sum
+inline constexpr int kSliceRows = 256;   // rows per partial sum
 inline constexpr int kGradThreads = 16;  // per block edge: 16 x 16 threads, 4 x 4 outputs each
 inline constexpr int kGradPerThread = kGradTile / kGradThreads;
 

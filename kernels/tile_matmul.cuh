@@ -7,7 +7,7 @@
 
 namespace gladius::kernels {
 
-inline constexpr int kTileRows = 16;  // batch rows per block: 64 blocks for a batch of 1024
+inline constexpr int kTileRows = 32;  // batch rows per block
 inline constexpr int kChunk = 32;     // reduction-dimension chunk staged per __syncthreads
 inline constexpr int kThreadsX = 32;  // threads over output columns (one warp)
 inline constexpr int kThreadsY = 8;   // warps over rows
