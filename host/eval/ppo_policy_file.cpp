@@ -9,30 +9,12 @@
 
 #include "gladius/ppo.hpp"
 #include "host/core/atomic_file.hpp"
-#include "host/eval/fnv1a.hpp"
+#include "host/core/binary_file_format.hpp"
 
 namespace gladius {
 namespace {
 
 constexpr char kMagic[8] = {'G', 'L', 'A', 'D', 'P', 'P', 'O', '\0'};
-
-template <class T>
-void put(std::string& out, const T& value) {
-  out.append(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-
-nlohmann::json spec_json(const MlpSpec& s) {
-  return {{"input_dim", s.input_dim}, {"hidden", s.hidden}, {"output_dim", s.output_dim}};
-}
-
-MlpSpec spec_from_json(const nlohmann::json& j) {
-  MlpSpec s;
-  s.input_dim = j.at("input_dim").get<int>();
-  s.hidden = j.at("hidden").get<std::vector<int>>();
-  s.output_dim = j.at("output_dim").get<int>();
-  s.validate();
-  return s;
-}
 
 [[noreturn]] void fail(const std::filesystem::path& file, const std::string& what) {
   throw std::runtime_error(file.string() + ": " + what);
@@ -48,8 +30,8 @@ void save_ppo_policy(const std::filesystem::path& file, const PpoPolicyFile& p) 
   const nlohmann::json header = {{"format", "gladius-ppo-policy"},
                                  {"env_id", p.env_id},
                                  {"activation", "relu"},
-                                 {"policy_spec", spec_json(p.policy_spec)},
-                                 {"value_spec", spec_json(p.value_spec)},
+                                 {"policy_spec", mlp_spec_to_json(p.policy_spec)},
+                                 {"value_spec", mlp_spec_to_json(p.value_spec)},
                                  {"policy_stride", policy.stride()},
                                  {"value_stride", value.stride()},
                                  {"steps", p.steps},
@@ -60,14 +42,14 @@ void save_ppo_policy(const std::filesystem::path& file, const PpoPolicyFile& p) 
                                  {"seed", p.seed}};
   const std::string header_text = header.dump();
   std::string out(kMagic, sizeof(kMagic));
-  put(out, kPpoPolicyVersion);
-  put(out, static_cast<std::uint64_t>(header_text.size()));
+  append_bytes(out, kPpoPolicyVersion);
+  append_bytes(out, static_cast<std::uint64_t>(header_text.size()));
   out += header_text;
   out.append(reinterpret_cast<const char*>(p.policy_params.data()),
              p.policy_params.size() * sizeof(float));
   out.append(reinterpret_cast<const char*>(p.value_params.data()),
              p.value_params.size() * sizeof(float));
-  put(out, eval::fnv1a64(out.data(), out.size()));
+  append_bytes(out, fnv1a64(out.data(), out.size()));
   write_file_atomically(file, out);
 }
 
@@ -89,7 +71,7 @@ PpoPolicyFile load_ppo_policy(const std::filesystem::path& file) {
                    std::to_string(kPpoPolicyVersion) + ")");
   }
   std::memcpy(&stored, data.data() + data.size() - sizeof(stored), sizeof(stored));
-  if (eval::fnv1a64(data.data(), data.size() - sizeof(stored)) != stored) {
+  if (fnv1a64(data.data(), data.size() - sizeof(stored)) != stored) {
     fail(file, "checksum mismatch: the PPO policy is truncated or corrupted");
   }
   std::uint64_t header_size = 0;
@@ -100,8 +82,8 @@ PpoPolicyFile load_ppo_policy(const std::filesystem::path& file) {
   try {
     const auto h = nlohmann::json::parse(data.substr(kFixed, header_size));
     p.env_id = h.at("env_id").get<std::string>();
-    p.policy_spec = spec_from_json(h.at("policy_spec"));
-    p.value_spec = spec_from_json(h.at("value_spec"));
+    p.policy_spec = mlp_spec_from_json(h.at("policy_spec"));
+    p.value_spec = mlp_spec_from_json(h.at("value_spec"));
     policy_stride = h.at("policy_stride").get<std::size_t>();
     value_stride = h.at("value_stride").get<std::size_t>();
     p.steps = h.at("steps").get<std::int64_t>();
