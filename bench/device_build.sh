@@ -7,7 +7,8 @@
 #   bench/device_build.sh [extra cmake args...]      (from the repository root)
 #
 # Links with --as-needed so that libraries nothing calls (e.g. cuBLAS, ~700 MB with cublasLt)
-# do not become dependencies. The carried tree must stay under the device tool's 64 MiB.
+# do not become dependencies. Binaries plus libraries stay small (well under 64 MiB) so that
+# they copy quickly to the GPU machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=build-device
@@ -52,6 +53,6 @@ for bin in $binaries; do
     echo "WARNING: $bin still misses:"; LD_LIBRARY_PATH="$build/libs" ldd "$bin" | grep 'not found'
   fi
 done
-# What the device tool would carry: binaries + libs (object files are not needed there).
+# What the GPU machine needs: binaries + libs (object files are not needed there).
 size=$(du -cb "$build/libs" $binaries 2>/dev/null | tail -1 | cut -f1)
-echo "binaries + libs: $((size / 1048576)) MiB (carry limit 64 MiB)"
+echo "binaries + libs: $((size / 1048576)) MiB"
