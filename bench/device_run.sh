@@ -4,6 +4,10 @@
 # then the benchmarks as JSON, all into $OUT (default ./device-out).
 #
 #   bench/device_run.sh [gtest filter for the sanitizer runs, default: fast cases only]
+#
+# What the GPU machine needs from the build: build-device/libs, build-device/tests,
+# build-device/bench and build-device/gladius (about 40 MiB). bench/compare_backends.sh then
+# checks that --backend cpu and --backend cuda train to the same losses.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=build-device
