@@ -4,6 +4,8 @@ add_library(gladius_kernels OBJECT
   mlp_forward.cu
   mlp_backward.cu
   soft_bellman.cu
+  cql.cu
+  optidice.cu
   adam.cu
   sample_gather.cu
   counter.cu

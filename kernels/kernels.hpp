@@ -37,6 +37,10 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
 
 void soft_bellman_descent(const DescentArgs& args, cudaStream_t stream);
 void soft_bellman_ascent(const AscentArgs& args, cudaStream_t stream);
+void cql_loss(const CqlArgs& args, cudaStream_t stream);
+void optidice_loss(const OptiDiceArgs& args, cudaStream_t stream);
+// dst[i] += src[i]; count > 0.
+void add_to(float* dst, const float* src, std::size_t count, cudaStream_t stream);
 // The Adam pass; does not touch *args.step (see increment_counter).
 void adam_step(const AdamArgs& args, cudaStream_t stream);
 void sample_transitions(const DatasetView& data, const SampleArgs& args, cudaStream_t stream);

@@ -1,11 +1,21 @@
-// gladius train: Off-GLADIUS on a Minari dataset; metrics to DIR/metrics.{csv,jsonl}, the run's
-// settings to DIR/run.json, the trained networks to DIR/checkpoint-<iteration>.gckpt.
+// gladius train: Off-GLADIUS (or, with --algo cql / optidice, a baseline) on a Minari dataset;
+// metrics to DIR/metrics.{csv,jsonl}, the run's settings to DIR/run.json, the trained networks
+// to DIR/checkpoint-<iteration>.gckpt.
 //
 // Settings are layered: library defaults, then the paper's per-environment defaults when the
 // dataset names CartPole-v1, Acrobot-v1 or LunarLander-v3, then --config FILE.toml, then flags.
 // List-valued flags (--lr-q, --lr-xi, --lambda) and --seeds N make a grid of replicas that
 // train together. With --env, every replica's current Q is evaluated in that environment every
 // --eval-every iterations (the metrics' eval_return / eval_std columns).
+//
+// --algo cql trains discrete CQL on the same networks, sampler, optimizer, replicas and logs:
+// its per-environment defaults replace Off-GLADIUS's (gladius/cql_trainer.hpp), --lr-q is its
+// learning rate, descent_loss logs the CQL loss, ascent_loss its conservative term, and the
+// checkpoint's Q network is what `gladius q` and `gladius eval` read.
+// --algo optidice trains OptiDICE likewise: --lr-q is the nu and policy learning rate, --lr-xi
+// the w network's; descent_loss logs the nu loss, ascent_loss the w-network loss, mean_q the
+// mean nu(s); the checkpoint's "Q" network is the policy, so greedy evaluation takes the argmax
+// of its logits and softmax evaluation (lambda 1) samples the policy itself.
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -20,10 +30,12 @@
 
 #include "gladius/backend.hpp"
 #include "gladius/checkpoint.hpp"
+#include "gladius/cql_trainer.hpp"
 #include "gladius/dataset.hpp"
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
 #include "gladius/off_gladius_trainer.hpp"
+#include "gladius/optidice_trainer.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
 #include "host/core/atomic_file.hpp"
@@ -37,7 +49,9 @@ namespace fs = std::filesystem;
 struct TrainOptions {
   std::string dataset, out, config, backend = "cpu", hidden, lr_q, lr_xi, lambda;
   std::string metrics_format = "csv", schedule;
-  std::string env, eval_policy = "greedy";
+  std::string env, eval_policy = "greedy", algo = "off-gladius";
+  std::optional<float> cql_alpha, optidice_alpha;
+  std::optional<std::int64_t> target_update_every;
   std::int64_t eval_every = 1000;
   int eval_episodes = 10;
   std::uint64_t eval_seed = 0;
@@ -55,8 +69,16 @@ bool is_paper_env(const std::string& id) {
 OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta) {
   OffGladiusConfig c;
   if (is_paper_env(meta.env_id)) {
-    c = OffGladiusConfig::paper_defaults(meta.env_id);
-    std::cout << "using the paper's " << meta.env_id << " defaults (Appendix B.2)\n";
+    if (o.algo == "cql") {
+      c = CqlConfig::paper_defaults(meta.env_id).common;
+      std::cout << "using the CQL defaults for " << meta.env_id << "\n";
+    } else if (o.algo == "optidice") {
+      c = OptiDiceConfig::paper_defaults(meta.env_id).common;
+      std::cout << "using the OptiDICE defaults for " << meta.env_id << "\n";
+    } else {
+      c = OffGladiusConfig::paper_defaults(meta.env_id);
+      std::cout << "using the paper's " << meta.env_id << " defaults (Appendix B.2)\n";
+    }
   }
   if (!o.config.empty()) c = load_config_toml(o.config, c);
   if (o.gamma) c.gamma = *o.gamma;
@@ -189,52 +211,28 @@ void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMeta
 
 // Each replica's current Q policy over the same episodes (seeds eval_seed + i), so rows at
 // different iterations compare like with like.
-EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend,
-                          const OffGladiusTrainer& trainer) {
+template <class Trainer>
+EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer& trainer,
+                          const OffGladiusConfig& config) {
   EvalRow row;
   const QPolicyKind kind = parse_q_policy_kind(o.eval_policy);
   for (int r = 0; r < trainer.replicas(); ++r) {
     const ReplicaState state = trainer.state(r);
-    const auto policy = make_q_policy(backend, trainer.q_layout(), state.q_params, kind,
-                                      trainer.config().replicas[static_cast<std::size_t>(r)].lambda,
-                                      o.eval_episodes);
+    const auto policy =
+        make_q_policy(backend, trainer.q_layout(), state.q_params, kind,
+                      config.replicas[static_cast<std::size_t>(r)].lambda, o.eval_episodes);
     const EvaluationSummary s = evaluate_policy(o.env, *policy, o.eval_episodes, o.eval_seed);
     row.push_back(EvalResult{s.mean, s.std});
   }
   return row;
 }
 
-void run_train(const TrainOptions& o) {
-  if (o.metrics_format != "csv" && o.metrics_format != "jsonl") {
-    throw std::invalid_argument("--metrics-format must be csv or jsonl");
-  }
-  MinariMetadata meta;
-  const Dataset data = load_minari(o.dataset, &meta);
+// Trains to config.iterations, logging every log_every (and evaluating every eval_every with
+// --env) iterations, then writes the checkpoint. Written once for every trainer.
+template <class Trainer>
+void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
+                   const OffGladiusConfig& config, const fs::path& out) {
   const bool evaluate = !o.env.empty();
-  if (evaluate) {
-    check_eval_env(o, data, meta);
-  } else if (!meta.env_id.empty()) {
-    std::cout << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
-              << " to evaluate the policy every --eval-every iterations\n";
-  }
-  const OffGladiusConfig config = build_config(o, meta);
-  const fs::path out = o.out;
-  prepare_out_dir(out, o.force);
-  std::unique_ptr<Backend> backend = make_backend(o.backend);
-
-  nlohmann::json record = {{"dataset", o.dataset},
-                           {"env_id", meta.env_id},
-                           {"transitions", data.size()},
-                           {"obs_dim", data.obs_dim},
-                           {"num_actions", data.num_actions},
-                           {"backend", backend->name()},
-                           {"config", config_to_json(config)}};
-  write_file_atomically(out / "run.json", record.dump(2) + "\n");
-
-  OffGladiusTrainer trainer(*backend, data, config);
-  std::cout << "training Off-GLADIUS on " << data.size() << " transitions ("
-            << trainer.q_layout().spec().describe() << ", " << config.replicas.size() << " replica"
-            << (config.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
   MetricsLog log(out / ("metrics." + o.metrics_format), o.metrics_format == "jsonl");
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
@@ -254,7 +252,7 @@ void run_train(const TrainOptions& o) {
     const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
     EvalRow eval(config.replicas.size());
     if (evaluate && m.iteration % o.eval_every == 0) {
-      eval = evaluate_replicas(o, *backend, trainer);
+      eval = evaluate_replicas(o, backend, trainer, config);
       last = std::chrono::steady_clock::now();  // it/s counts training, not evaluation
     }
     log.write(m, config, it_per_s, elapsed, eval);
@@ -268,8 +266,11 @@ void run_train(const TrainOptions& o) {
     for (std::size_t r = 0; r < m.descent_loss.size(); ++r) {
       if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
         throw std::runtime_error("training diverged at iteration " + std::to_string(m.iteration) +
-                                 " in replica " + std::to_string(r) +
-                                 " (non-finite loss); lower --lr-q / --lr-xi or raise --lambda");
+                                 " in replica " + std::to_string(r) + " (non-finite loss); " +
+                                 (o.algo == "cql" ? "lower --lr-q or --cql-alpha"
+                                  : o.algo == "optidice"
+                                      ? "lower --lr-q / --lr-xi"
+                                      : "lower --lr-q / --lr-xi or raise --lambda"));
       }
     }
   }
@@ -278,11 +279,111 @@ void run_train(const TrainOptions& o) {
   std::cout << "wrote " << file.string() << "\n";
 }
 
+// The OptiDICE settings of this run: per-environment defaults, then flags.
+OptiDiceConfig build_optidice_config(const TrainOptions& o, const MinariMetadata& meta,
+                                     const OffGladiusConfig& common) {
+  OptiDiceConfig c =
+      is_paper_env(meta.env_id) ? OptiDiceConfig::paper_defaults(meta.env_id) : OptiDiceConfig{};
+  c.common = common;
+  if (o.optidice_alpha) c.alpha = *o.optidice_alpha;
+  c.validate();
+  return c;
+}
+
+// The CQL settings of this run: per-environment defaults, then flags.
+CqlConfig build_cql_config(const TrainOptions& o, const MinariMetadata& meta,
+                           const OffGladiusConfig& common) {
+  CqlConfig c = is_paper_env(meta.env_id) ? CqlConfig::paper_defaults(meta.env_id) : CqlConfig{};
+  c.common = common;
+  if (o.cql_alpha) c.alpha = *o.cql_alpha;
+  if (o.target_update_every) c.target_update_every = *o.target_update_every;
+  c.validate();
+  return c;
+}
+
+void run_train(const TrainOptions& o) {
+  if (o.metrics_format != "csv" && o.metrics_format != "jsonl") {
+    throw std::invalid_argument("--metrics-format must be csv or jsonl");
+  }
+  MinariMetadata meta;
+  const Dataset data = load_minari(o.dataset, &meta);
+  const bool evaluate = !o.env.empty();
+  if (evaluate) {
+    check_eval_env(o, data, meta);
+  } else if (!meta.env_id.empty()) {
+    std::cout << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
+              << " to evaluate the policy every --eval-every iterations\n";
+  }
+  if (o.algo != "cql" && (o.cql_alpha || o.target_update_every)) {
+    throw std::invalid_argument("--cql-alpha and --target-update-every need --algo cql");
+  }
+  if (o.algo != "optidice" && o.optidice_alpha) {
+    throw std::invalid_argument("--optidice-alpha needs --algo optidice");
+  }
+  const OffGladiusConfig config = build_config(o, meta);
+  const fs::path out = o.out;
+  prepare_out_dir(out, o.force);
+  std::unique_ptr<Backend> backend = make_backend(o.backend);
+
+  const bool cql = o.algo == "cql";
+  const CqlConfig cql_config = cql ? build_cql_config(o, meta, config) : CqlConfig{};
+  const bool optidice = o.algo == "optidice";
+  const OptiDiceConfig optidice_config =
+      optidice ? build_optidice_config(o, meta, config) : OptiDiceConfig{};
+
+  nlohmann::json record = {{"algo", o.algo},
+                           {"dataset", o.dataset},
+                           {"env_id", meta.env_id},
+                           {"transitions", data.size()},
+                           {"obs_dim", data.obs_dim},
+                           {"num_actions", data.num_actions},
+                           {"backend", backend->name()},
+                           {"config", config_to_json(config)}};
+  if (cql) {
+    record["cql"] = {{"alpha", cql_config.alpha},
+                     {"target_update_every", cql_config.target_update_every},
+                     {"td_loss", "huber"}};
+  }
+  if (optidice) {
+    record["optidice"] = {
+        {"alpha", optidice_config.alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
+  }
+  write_file_atomically(out / "run.json", record.dump(2) + "\n");
+
+  auto announce = [&](const char* name, const MlpLayout& layout) {
+    std::cout << "training " << name << " on " << data.size() << " transitions ("
+              << layout.spec().describe() << ", " << config.replicas.size() << " replica"
+              << (config.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
+  };
+  if (cql) {
+    CqlTrainer trainer(*backend, data, cql_config);
+    announce("CQL", trainer.q_layout());
+    train_and_log(o, *backend, trainer, config, out);
+  } else if (optidice) {
+    OptiDiceTrainer trainer(*backend, data, optidice_config);
+    announce("OptiDICE", trainer.q_layout());
+    train_and_log(o, *backend, trainer, config, out);
+  } else {
+    OffGladiusTrainer trainer(*backend, data, config);
+    announce("Off-GLADIUS", trainer.q_layout());
+    train_and_log(o, *backend, trainer, config, out);
+  }
+}
+
 }  // namespace
 
 void register_train_command(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
-  CLI::App* cmd = app.add_subcommand("train", "Train Off-GLADIUS on an offline dataset");
+  CLI::App* cmd =
+      app.add_subcommand("train", "Train Off-GLADIUS (or a baseline) on an offline dataset");
+  cmd->add_option("--algo", o->algo, "off-gladius (default), cql or optidice")
+      ->check(CLI::IsMember({"off-gladius", "cql", "optidice"}));
+  cmd->add_option("--optidice-alpha", o->optidice_alpha,
+                  "OptiDICE: weight of the soft-chi^2 regulariser (default 1)");
+  cmd->add_option("--cql-alpha", o->cql_alpha,
+                  "CQL: weight of the conservative term (default 5 on CartPole, else 1)");
+  cmd->add_option("--target-update-every", o->target_update_every,
+                  "CQL: iterations between hard target-network updates (default 8000)");
   cmd->add_option("--dataset", o->dataset,
                   "Minari dataset: its folder, its data/ folder or main_data.hdf5")
       ->required();
@@ -295,7 +396,8 @@ void register_train_command(CLI::App& app) {
   cmd->add_option("--batch", o->batch, "Batch size of each update");
   cmd->add_option("--gamma", o->gamma, "Discount factor");
   cmd->add_option("--lambda", o->lambda, "Soft-max temperature(s), comma-separated for a grid");
-  cmd->add_option("--lr-q", o->lr_q, "Q learning rate(s) (or c1 of the schedule)");
+  cmd->add_option("--lr-q", o->lr_q,
+                  "Q learning rate(s) (or c1 of the schedule; with --algo cql its learning rate)");
   cmd->add_option("--lr-xi", o->lr_xi, "xi learning rate(s) (or c1 of the schedule)");
   cmd->add_option("--schedule", o->schedule, "constant (Adam) or inverse_time: lr c1/(c2+t)")
       ->check(CLI::IsMember({"constant", "inverse_time"}));

@@ -8,37 +8,13 @@
 
 #include "gladius/checkpoint.hpp"
 #include "host/core/atomic_file.hpp"
+#include "host/core/binary_file_format.hpp"
 #include "host/core/config_json.hpp"
 
 namespace gladius {
 namespace {
 
 constexpr char kMagic[8] = {'G', 'L', 'A', 'D', 'C', 'K', 'P', 'T'};
-
-std::uint64_t fnv1a64(const char* data, std::size_t n, std::uint64_t h = 0xcbf29ce484222325ull) {
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= static_cast<unsigned char>(data[i]);
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
-template <class T>
-void put(std::string& out, const T& value) {
-  out.append(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-
-nlohmann::json spec_json(const MlpSpec& s) {
-  return {{"input_dim", s.input_dim}, {"hidden", s.hidden}, {"output_dim", s.output_dim}};
-}
-
-MlpSpec spec_from_json(const nlohmann::json& j) {
-  MlpSpec s;
-  s.input_dim = j.at("input_dim").get<int>();
-  s.hidden = j.at("hidden").get<std::vector<int>>();
-  s.output_dim = j.at("output_dim").get<int>();
-  return s;
-}
 
 [[noreturn]] void fail(const std::filesystem::path& file, const std::string& what) {
   throw std::runtime_error(file.string() + ": " + what);
@@ -48,14 +24,23 @@ MlpSpec spec_from_json(const nlohmann::json& j) {
 
 void save_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
   const MlpLayout q(c.q_spec), xi(c.xi_spec);
-  nlohmann::json header = {{"format", "gladius-checkpoint"},  {"q_spec", spec_json(c.q_spec)},
-                           {"xi_spec", spec_json(c.xi_spec)}, {"config", config_to_json(c.config)},
-                           {"iteration", c.iteration},        {"replicas", c.replicas.size()},
-                           {"q_stride", q.stride()},          {"xi_stride", xi.stride()}};
+  nlohmann::json header = {{"format", "gladius-checkpoint"},
+                           {"q_spec", mlp_spec_to_json(c.q_spec)},
+                           {"xi_spec", mlp_spec_to_json(c.xi_spec)},
+                           {"config", config_to_json(c.config)},
+                           {"iteration", c.iteration},
+                           {"replicas", c.replicas.size()},
+                           {"q_stride", q.stride()},
+                           {"xi_stride", xi.stride()}};
+  if (c.algo != "off-gladius") {
+    header["algo"] = c.algo;
+    header["algo_settings"] =
+        c.algo_settings.empty() ? nlohmann::json::object() : nlohmann::json::parse(c.algo_settings);
+  }
   const std::string header_text = header.dump();
   std::string out(kMagic, sizeof(kMagic));
-  put(out, kCheckpointVersion);
-  put(out, static_cast<std::uint64_t>(header_text.size()));
+  append_bytes(out, kCheckpointVersion);
+  append_bytes(out, static_cast<std::uint64_t>(header_text.size()));
   out += header_text;
   for (const ReplicaState& r : c.replicas) {
     const std::vector<float>* sections[] = {&r.q_params,  &r.q_adam_m,  &r.q_adam_v,
@@ -68,7 +53,7 @@ void save_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
       out.append(reinterpret_cast<const char*>(sections[i]->data()), expected * sizeof(float));
     }
   }
-  put(out, fnv1a64(out.data(), out.size()));
+  append_bytes(out, fnv1a64(out.data(), out.size()));
   write_file_atomically(file, out);
 }
 
@@ -100,15 +85,19 @@ Checkpoint load_checkpoint(const std::filesystem::path& file) {
   std::size_t q_stride = 0, xi_stride = 0, replicas = 0;
   try {
     const auto header = nlohmann::json::parse(data.substr(kFixed, header_size));
-    c.q_spec = spec_from_json(header.at("q_spec"));
-    c.xi_spec = spec_from_json(header.at("xi_spec"));
+    c.q_spec = mlp_spec_from_json(header.at("q_spec"));
+    c.xi_spec = mlp_spec_from_json(header.at("xi_spec"));
     c.config = config_from_json(header.at("config"));
     c.iteration = header.at("iteration").get<std::int64_t>();
     replicas = header.at("replicas").get<std::size_t>();
     q_stride = header.at("q_stride").get<std::size_t>();
     xi_stride = header.at("xi_stride").get<std::size_t>();
+    c.algo = header.value("algo", std::string("off-gladius"));
+    if (header.contains("algo_settings")) c.algo_settings = header.at("algo_settings").dump();
   } catch (const nlohmann::json::exception& e) {
     fail(file, std::string("header is malformed: ") + e.what());
+  } catch (const std::invalid_argument& e) {
+    fail(file, std::string("header holds an invalid network shape: ") + e.what());
   }
   if (MlpLayout(c.q_spec).stride() != q_stride || MlpLayout(c.xi_spec).stride() != xi_stride) {
     fail(file, "parameter layout in the header does not match its network shapes");

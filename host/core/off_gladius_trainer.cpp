@@ -12,47 +12,17 @@
 
 #include "gladius/off_gladius_trainer.hpp"
 
+#include "host/core/trainer_support.hpp"
+
 namespace gladius {
 namespace {
 
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-// Independent streams derived from a replica's seed.
-constexpr std::uint64_t kSamplerStream = 0x73616d706c6572ull;
-constexpr std::uint64_t kQInitStream = 0x715f696e6974ull;
-constexpr std::uint64_t kXiInitStream = 0x78695f696e6974ull;
-
-std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream) {
-  return splitmix64(splitmix64(seed) ^ stream);
-}
-
 enum Counter : int { kIteration = 0, kQStep = 1, kXiStep = 2, kNumCounters = 3 };
-
-template <class T>
-void upload(Backend& backend, DeviceArray<T>& dst, const std::vector<T>& src) {
-  if (src.size() != dst.size()) throw std::logic_error("upload size mismatch");
-  backend.copy_to_device(dst.data(), src.data(), src.size() * sizeof(T));
-}
-
-template <class T>
-std::vector<T> download(Backend& backend, const T* src, std::size_t count) {
-  std::vector<T> out(count);
-  backend.copy_to_host(out.data(), src, count * sizeof(T));
-  return out;
-}
 
 }  // namespace
 
 struct OffGladiusTrainer::Buffers {
-  // The dataset, resident on the backend.
-  DeviceArray<float> obs, next_obs, reward, mask;
-  DeviceArray<std::int32_t> action;
-  DatasetView view;
+  DeviceDataset data;  // resident on the backend
   // Networks: parameters, gradients and Adam moments, R x stride each.
   DeviceArray<float> q_params, q_grads, q_m, q_v;
   DeviceArray<float> xi_params, xi_grads, xi_m, xi_v;
@@ -78,32 +48,12 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
       graph_key_(make_graph_key()),
       buffers_(std::make_unique<Buffers>()) {
   config_.validate();
-  data.validate("training dataset");
-  if (data.size() == 0) throw std::invalid_argument("the training dataset has no transitions");
-  if (data.size() > 0xffffffffLL) {
-    throw std::invalid_argument("the training dataset has more than 2^32 transitions");
-  }
+  Buffers& b = *buffers_;
+  b.data = upload_training_dataset(backend_, data);
   const int R = replicas();
   const std::size_t B = static_cast<std::size_t>(config_.batch);
   const std::size_t d = static_cast<std::size_t>(data.obs_dim);
   const std::size_t A = static_cast<std::size_t>(num_actions_);
-  const std::size_t n = static_cast<std::size_t>(data.size());
-  Buffers& b = *buffers_;
-
-  b.obs = backend_.allocate_array<float>(n * d);
-  b.next_obs = backend_.allocate_array<float>(n * d);
-  b.reward = backend_.allocate_array<float>(n);
-  b.mask = backend_.allocate_array<float>(n);
-  b.action = backend_.allocate_array<std::int32_t>(n);
-  upload(backend_, b.obs, data.obs);
-  upload(backend_, b.next_obs, data.next_obs);
-  upload(backend_, b.reward, data.reward);
-  upload(backend_, b.action, data.action);
-  std::vector<float> mask(n);
-  for (std::size_t i = 0; i < n; ++i) mask[i] = data.terminated[i] != 0 ? 0.0f : 1.0f;
-  upload(backend_, b.mask, mask);
-  b.view = DatasetView{data.size(),     data.obs_dim,    b.obs.data(), b.next_obs.data(),
-                       b.action.data(), b.reward.data(), b.mask.data()};
 
   const std::size_t qs = q_layout_.stride() * R, xs = xi_layout_.stride() * R;
   b.q_params = backend_.allocate_array<float>(qs);
@@ -121,9 +71,9 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   const int inverse_time = config_.schedule == StepSchedule::kInverseTime ? 1 : 0;
   for (int r = 0; r < R; ++r) {
     const ReplicaConfig& rc = config_.replicas[r];
-    orthogonal_init(q_layout_, derive_seed(rc.seed, kQInitStream), config_.init_gain,
+    orthogonal_init(q_layout_, derive_seed(rc.seed, kFirstNetworkInitStream), config_.init_gain,
                     q_init.data() + r * q_layout_.stride());
-    orthogonal_init(xi_layout_, derive_seed(rc.seed, kXiInitStream), config_.init_gain,
+    orthogonal_init(xi_layout_, derive_seed(rc.seed, kSecondNetworkInitStream), config_.init_gain,
                     xi_init.data() + r * xi_layout_.stride());
     q_lr[r] = StepSize{rc.lr_q, config_.schedule_c2, inverse_time, 0};
     xi_lr[r] = StepSize{rc.lr_xi, config_.schedule_c2, inverse_time, 0};
@@ -169,9 +119,9 @@ void OffGladiusTrainer::ascent_step(int k) {
   const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
   const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
   backend_.sample_transitions(
-      b.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
-                         static_cast<std::uint32_t>(k), b.obs_pair.data(), b.batch_action.data(),
-                         b.batch_reward.data(), b.batch_mask.data()});
+      b.data.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
+                              static_cast<std::uint32_t>(k), b.obs_pair.data(),
+                              b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
   // Q is frozen here: V(s') needs only a forward.
   backend_.mlp_forward(q_layout_, R, B, b.q_params.data(),
                        b.obs_pair.data() + static_cast<std::size_t>(B) * d, pair_stride,
@@ -202,9 +152,9 @@ void OffGladiusTrainer::descent_step() {
   const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
   const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
   backend_.sample_transitions(
-      b.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
-                         static_cast<std::uint32_t>(config_.xi_steps), b.obs_pair.data(),
-                         b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
+      b.data.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
+                              static_cast<std::uint32_t>(config_.xi_steps), b.obs_pair.data(),
+                              b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
   backend_.mlp_forward(q_layout_, R, 2 * B, b.q_params.data(), b.obs_pair.data(), pair_stride,
                        b.q_hidden.data(), b.q_out.data());
   // xi is frozen here.
@@ -245,22 +195,7 @@ void OffGladiusTrainer::train(std::int64_t n) {
 }
 
 TrainingMetrics OffGladiusTrainer::read_metrics() {
-  const int R = replicas();
-  Buffers& b = *buffers_;
-  const std::vector<float> raw =
-      download(backend_, b.metrics.data(), static_cast<std::size_t>(R) * kNumMetrics);
-  backend_.fill_zero(b.metrics.data(), raw.size() * sizeof(float));
-  TrainingMetrics m;
-  m.iteration = iteration_;
-  for (int r = 0; r < R; ++r) {
-    const float* x = raw.data() + static_cast<std::size_t>(r) * kNumMetrics;
-    const double descents = std::max(1.0, static_cast<double>(x[kDescentSteps]));
-    const double ascents = std::max(1.0, static_cast<double>(x[kAscentSteps]));
-    m.descent_loss.push_back(x[kDescentLossSum] / descents);
-    m.mean_q.push_back(x[kMeanQSum] / descents);
-    m.ascent_loss.push_back(x[kAscentLossSum] / ascents);
-  }
-  return m;
+  return read_and_reset_metrics(backend_, buffers_->metrics.data(), replicas(), iteration_);
 }
 
 ReplicaState OffGladiusTrainer::state(int replica) const {

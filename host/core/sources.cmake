@@ -5,7 +5,10 @@ set(gladius_core_sources
   core/backend_factory.cpp
   core/off_gladius_config.cpp
   core/config_json.cpp
+  core/trainer_support.cpp
   core/off_gladius_trainer.cpp
+  core/cql_trainer.cpp
+  core/optidice_trainer.cpp
   core/atomic_file.cpp
   core/checkpoint.cpp
   core/tabular_mdp.cpp

@@ -13,7 +13,9 @@
 #include "gladius/adam.hpp"
 #include "gladius/backend.hpp"
 #include "gladius/philox.hpp"
+#include "host/cpu/cql_reference.hpp"
 #include "host/cpu/mlp_reference.hpp"
+#include "host/cpu/optidice_reference.hpp"
 #include "host/cpu/soft_bellman_reference.hpp"
 
 namespace gladius {
@@ -51,6 +53,12 @@ class CpuBackend final : public Backend {
   }
   void fill_zero(void* dst, std::size_t bytes) override {
     if (bytes != 0) std::memset(dst, 0, bytes);
+  }
+  void copy_device(void* dst, const void* src, std::size_t bytes) override {
+    if (bytes != 0) std::memcpy(dst, src, bytes);
+  }
+  void add_to(float* dst, const float* src, std::size_t count) override {
+    for (std::size_t i = 0; i < count; ++i) dst[i] += src[i];
   }
   void synchronize() override {}
 
@@ -115,6 +123,51 @@ class CpuBackend final : public Backend {
           a.action + r * rows, a.mask + r * rows, a.grad_xi + r * rows * width);
       float* m = a.metrics + r * kNumMetrics;
       m[kAscentLossSum] += loss;
+      m[kAscentSteps] += 1.0f;
+    });
+  }
+
+  void cql_loss(const CqlArgs& a) override {
+    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
+            "cql_loss needs replicas, batch > 0 and 1 <= actions <= 64");
+    require(a.q && a.q_next && a.q_target_next && a.action && a.reward && a.mask && a.grad_q &&
+                a.metrics,
+            "cql_loss got a null array");
+    const std::size_t rows = static_cast<std::size_t>(a.batch);
+    const std::size_t block = rows * static_cast<std::size_t>(a.actions);
+    for_replicas(a.replicas, [&](int r) {
+      const auto result = cpu::cql_batch<float>(
+          a.batch, a.actions, a.gamma, a.alpha, a.q + r * block, a.q_next + r * block,
+          a.q_target_next + r * block, a.action + r * rows, a.reward + r * rows, a.mask + r * rows,
+          a.grad_q + r * block);
+      float* m = a.metrics + r * kNumMetrics;
+      m[kDescentLossSum] += result.loss;
+      m[kMeanQSum] += result.mean_q;
+      m[kDescentSteps] += 1.0f;
+      m[kAscentLossSum] += result.conservative;
+      m[kAscentSteps] += 1.0f;
+    });
+  }
+
+  void optidice_loss(const OptiDiceArgs& a) override {
+    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
+            "optidice_loss needs replicas, batch > 0 and 1 <= actions <= 64");
+    require(a.nu && a.nu_init && a.e && a.logits && a.action && a.reward && a.mask && a.grad_nu &&
+                a.grad_nu_init && a.grad_e && a.grad_logits && a.metrics,
+            "optidice_loss got a null array");
+    const std::size_t rows = static_cast<std::size_t>(a.batch);
+    const std::size_t block = rows * static_cast<std::size_t>(a.actions);
+    for_replicas(a.replicas, [&](int r) {
+      const auto result = cpu::optidice_batch<float>(
+          a.batch, a.actions, a.gamma, a.alpha, a.nu + r * 2 * rows, a.nu_init + r * rows,
+          a.e + r * block, a.logits + r * block, a.action + r * rows, a.reward + r * rows,
+          a.mask + r * rows, a.grad_nu + r * 2 * rows, a.grad_nu_init + r * rows,
+          a.grad_e + r * block, a.grad_logits + r * block);
+      float* m = a.metrics + r * kNumMetrics;
+      m[kDescentLossSum] += result.nu_loss;
+      m[kMeanQSum] += result.mean_nu;
+      m[kDescentSteps] += 1.0f;
+      m[kAscentLossSum] += result.w_loss;
       m[kAscentSteps] += 1.0f;
     });
   }

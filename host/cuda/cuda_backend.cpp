@@ -158,6 +158,21 @@ void CudaBackend::fill_zero(void* dst, std::size_t bytes) {
   GLADIUS_CUDA_CHECK(cudaMemsetAsync(dst, 0, bytes, stream_));
 }
 
+void CudaBackend::copy_device(void* dst, const void* src, std::size_t bytes) {
+  if (bytes == 0) return;
+  require_pointer("copy_device", "dst", dst);
+  require_pointer("copy_device", "src", src);
+  // Device to device on the stream: no host wait, so it may be captured into a graph.
+  GLADIUS_CUDA_CHECK(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyDeviceToDevice, stream_));
+}
+
+void CudaBackend::add_to(float* dst, const float* src, std::size_t count) {
+  if (count == 0) return;
+  require_pointer("add_to", "dst", dst);
+  require_pointer("add_to", "src", src);
+  kernels::add_to(dst, src, count, stream_);
+}
+
 void CudaBackend::synchronize() {
   require_not_capturing("synchronize");
   GLADIUS_CUDA_CHECK(cudaStreamSynchronize(stream_));
@@ -239,6 +254,42 @@ void CudaBackend::soft_bellman_ascent(const AscentArgs& args) {
   require_pointer(op, "grad_xi", args.grad_xi);
   require_pointer(op, "metrics", args.metrics);
   kernels::soft_bellman_ascent(args, stream_);
+}
+
+void CudaBackend::cql_loss(const CqlArgs& args) {
+  constexpr const char* op = "cql_loss";
+  require_replicas(op, args.replicas);
+  require_positive(op, "batch", args.batch);
+  require_actions(op, args.actions);
+  require_pointer(op, "q", args.q);
+  require_pointer(op, "q_next", args.q_next);
+  require_pointer(op, "q_target_next", args.q_target_next);
+  require_pointer(op, "action", args.action);
+  require_pointer(op, "reward", args.reward);
+  require_pointer(op, "mask", args.mask);
+  require_pointer(op, "grad_q", args.grad_q);
+  require_pointer(op, "metrics", args.metrics);
+  kernels::cql_loss(args, stream_);
+}
+
+void CudaBackend::optidice_loss(const OptiDiceArgs& args) {
+  constexpr const char* op = "optidice_loss";
+  require_replicas(op, args.replicas);
+  require_positive(op, "batch", args.batch);
+  require_actions(op, args.actions);
+  require_pointer(op, "nu", args.nu);
+  require_pointer(op, "nu_init", args.nu_init);
+  require_pointer(op, "e", args.e);
+  require_pointer(op, "logits", args.logits);
+  require_pointer(op, "action", args.action);
+  require_pointer(op, "reward", args.reward);
+  require_pointer(op, "mask", args.mask);
+  require_pointer(op, "grad_nu", args.grad_nu);
+  require_pointer(op, "grad_nu_init", args.grad_nu_init);
+  require_pointer(op, "grad_e", args.grad_e);
+  require_pointer(op, "grad_logits", args.grad_logits);
+  require_pointer(op, "metrics", args.metrics);
+  kernels::optidice_loss(args, stream_);
 }
 
 void CudaBackend::adam_step(const AdamArgs& args) {

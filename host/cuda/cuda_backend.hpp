@@ -29,6 +29,8 @@ class CudaBackend final : public Backend {
   void copy_to_device(void* dst, const void* src, std::size_t bytes) override;
   void copy_to_host(void* dst, const void* src, std::size_t bytes) override;
   void fill_zero(void* dst, std::size_t bytes) override;
+  void copy_device(void* dst, const void* src, std::size_t bytes) override;
+  void add_to(float* dst, const float* src, std::size_t count) override;
   void synchronize() override;
 
   void mlp_forward(const MlpLayout& layout, int replicas, int rows, const float* params,
@@ -39,6 +41,8 @@ class CudaBackend final : public Backend {
                     const float* grad_output, float* grad_params, float* grad_input) override;
   void soft_bellman_descent(const DescentArgs& args) override;
   void soft_bellman_ascent(const AscentArgs& args) override;
+  void cql_loss(const CqlArgs& args) override;
+  void optidice_loss(const OptiDiceArgs& args) override;
   void adam_step(const AdamArgs& args) override;
   void sample_transitions(const DatasetView& data, const SampleArgs& args) override;
   void increment(std::int64_t* counter) override;

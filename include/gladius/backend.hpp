@@ -133,6 +133,48 @@ struct AscentArgs {
   float* metrics = nullptr;              // R x kNumMetrics, accumulated
 };
 
+// Discrete-CQL loss-and-gradient (gladius/cql.hpp) for R x B transitions. Metrics: descent
+// adds the batch loss (TD + alpha * conservative), the batch mean of Q(s)[a] and 1 step;
+// ascent adds the conservative term alone and 1 step, so the logs show both.
+struct CqlArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  float gamma = 0.99f;
+  float alpha = 1.0f;
+  const float* q = nullptr;              // R x B x A: online Q(s)
+  const float* q_next = nullptr;         // R x B x A: online Q(s'), picks argmax
+  const float* q_target_next = nullptr;  // R x B x A: target Q(s'), values it
+  const std::int32_t* action = nullptr;  // R x B
+  const float* reward = nullptr;         // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_q = nullptr;               // R x B x A: w.r.t. Q(s), overwritten (already / B)
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
+};
+
+// OptiDICE loss-and-gradient (gladius/optidice.hpp) for R x B transitions and R x B initial
+// states. Metrics: descent adds the nu loss, the batch mean of nu(s) (in the mean-Q slot) and
+// 1 step; ascent adds the w-network regression loss and 1 step.
+struct OptiDiceArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  float gamma = 0.99f;
+  float alpha = 1.0f;
+  const float* nu = nullptr;             // R x 2B: nu(s) rows then nu(s') rows
+  const float* nu_init = nullptr;        // R x B: nu(s0)
+  const float* e = nullptr;              // R x B x A: the w network's e_phi(s)
+  const float* logits = nullptr;         // R x B x A: the policy network's logits(s)
+  const std::int32_t* action = nullptr;  // R x B
+  const float* reward = nullptr;         // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_nu = nullptr;              // R x 2B, overwritten (already / B)
+  float* grad_nu_init = nullptr;         // R x B, overwritten
+  float* grad_e = nullptr;               // R x B x A, overwritten
+  float* grad_logits = nullptr;          // R x B x A, overwritten
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
+};
+
 // One Adam step (Kingma & Ba, with bias correction) over R x stride floats. Reads the
 // network's step counter t0 = *step, uses t = t0 + 1 for the bias correction, and leaves
 // *step = t0 + 1. The step-size schedule runs on its own clock, the ascent-descent iteration
@@ -165,6 +207,11 @@ class Backend {
   virtual void copy_to_device(void* dst, const void* src, std::size_t bytes) = 0;
   virtual void copy_to_host(void* dst, const void* src, std::size_t bytes) = 0;
   virtual void fill_zero(void* dst, std::size_t bytes) = 0;
+  // dst = src, both backend memory; stream-ordered and capturable (e.g. a target-network
+  // update). The ranges must not overlap.
+  virtual void copy_device(void* dst, const void* src, std::size_t bytes) = 0;
+  // dst[i] += src[i] for i < count, stream-ordered (e.g. summing two backward passes).
+  virtual void add_to(float* dst, const float* src, std::size_t count) = 0;
   virtual void synchronize() = 0;
 
   // output = MLP(input) for each replica; hidden receives the post-ReLU activations
@@ -184,6 +231,8 @@ class Backend {
 
   virtual void soft_bellman_descent(const DescentArgs& args) = 0;
   virtual void soft_bellman_ascent(const AscentArgs& args) = 0;
+  virtual void cql_loss(const CqlArgs& args) = 0;
+  virtual void optidice_loss(const OptiDiceArgs& args) = 0;
   virtual void adam_step(const AdamArgs& args) = 0;
   virtual void sample_transitions(const DatasetView& data, const SampleArgs& args) = 0;
   // *counter += 1, stream-ordered.

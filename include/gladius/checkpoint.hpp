@@ -4,7 +4,8 @@
 //   8 bytes  magic "GLADCKPT"
 //   u32      format version (kCheckpointVersion)
 //   u64      header length H, then H bytes of JSON: q and xi MlpSpec, the OffGladiusConfig, the
-//            iteration, the replica count and the float count of each section
+//            iteration, the replica count and the float count of each section; other
+//            algorithms than Off-GLADIUS add "algo" and "algo_settings"
 //   floats   per replica: q params, q Adam m, q Adam v, xi params, xi Adam m, xi Adam v
 //            (each MlpLayout::stride() floats)
 //   u64      FNV-1a 64 checksum of every preceding byte
@@ -13,6 +14,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "gladius/mlp.hpp"
@@ -24,6 +26,12 @@ namespace gladius {
 inline constexpr std::uint32_t kCheckpointVersion = 1;
 
 struct Checkpoint {
+  // Which trainer wrote it: "off-gladius" (also when the header has no "algo" key), "cql",
+  // "optidice".
+  // Whatever the algorithm, q_params are the network that `gladius q` and `gladius eval` read.
+  std::string algo = "off-gladius";
+  // The algorithm's own settings as a JSON object text ("" for off-gladius).
+  std::string algo_settings;
   MlpSpec q_spec;
   MlpSpec xi_spec;
   OffGladiusConfig config;

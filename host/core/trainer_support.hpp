@@ -1,0 +1,53 @@
+// What every scheduler (Off-GLADIUS, CQL, OptiDICE) needs around the Backend: seed streams, host
+// <-> backend copies, the dataset resident on the backend, and the metrics read-back.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+#include "gladius/backend.hpp"
+#include "gladius/dataset.hpp"
+#include "gladius/off_gladius_trainer.hpp"
+
+namespace gladius {
+
+// Independent streams derived from a replica's seed (splitmix64 of splitmix64(seed) ^ stream).
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream);
+inline constexpr std::uint64_t kSamplerStream = 0x73616d706c6572ull;
+inline constexpr std::uint64_t kFirstNetworkInitStream = 0x715f696e6974ull;     // Q, or a policy
+inline constexpr std::uint64_t kSecondNetworkInitStream = 0x78695f696e6974ull;  // xi, or w
+inline constexpr std::uint64_t kThirdNetworkInitStream = 0x6e755f696e6974ull;   // nu
+
+template <class T>
+void upload(Backend& backend, DeviceArray<T>& dst, const std::vector<T>& src) {
+  if (src.size() != dst.size()) throw std::logic_error("upload size mismatch");
+  backend.copy_to_device(dst.data(), src.data(), src.size() * sizeof(T));
+}
+
+template <class T>
+std::vector<T> download(Backend& backend, const T* src, std::size_t count) {
+  std::vector<T> out(count);
+  backend.copy_to_host(out.data(), src, count * sizeof(T));
+  return out;
+}
+
+// A dataset resident on the backend (mask = 1 - terminated) and its view for the sampler.
+struct DeviceDataset {
+  DeviceArray<float> obs, next_obs, reward, mask;
+  DeviceArray<std::int32_t> action;
+  DatasetView view;
+};
+
+// Validates `data` for training (Dataset::validate, non-empty, fewer than 2^32 rows) and uploads
+// every row.
+DeviceDataset upload_training_dataset(Backend& backend, const Dataset& data);
+// Uploads the rows `rows` of `data`, in that order.
+DeviceDataset upload_dataset_rows(Backend& backend, const Dataset& data,
+                                  const std::vector<std::size_t>& rows);
+
+// Copies R x kNumMetrics accumulated metrics back, zeroes them, and returns their means.
+TrainingMetrics read_and_reset_metrics(Backend& backend, float* metrics, int replicas,
+                                       std::int64_t iteration);
+
+}  // namespace gladius

@@ -1,0 +1,76 @@
+// `gladius train --algo optidice` then `gladius q` on the tiny tabular dataset of `gladius
+// tabular`: the checkpoint's "Q" network is the policy's logits.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "gladius/checkpoint.hpp"
+#include "tests/cpu/cli/cli_runner.hpp"
+
+namespace gladius {
+namespace {
+
+using test::CliResult;
+using test::run_cli;
+using test::ScratchDir;
+using ::testing::HasSubstr;
+
+namespace fs = std::filesystem;
+
+std::string quoted(const fs::path& p) {
+  return "'" + p.string() + "'";
+}
+
+TEST(OptiDiceCli, TrainThenQOnATabularDataset) {
+  const ScratchDir scratch("OptiDiceCliTrainThenQ");
+  const fs::path data = scratch.path() / "data", run_dir = scratch.path() / "run";
+  const CliResult made =
+      run_cli("tabular --out " + quoted(data) + " --episodes 300", scratch.path());
+  ASSERT_EQ(made.exit_code, 0) << made.err;
+
+  const CliResult r = run_cli("train --algo optidice --dataset " + quoted(data) + " --out " +
+                                  quoted(run_dir) + " --config " + quoted(data / "train.toml") +
+                                  " --iters 200 --log-every 100 --optidice-alpha 0.5",
+                              scratch.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("training OptiDICE"));
+  ASSERT_TRUE(fs::exists(run_dir / "checkpoint-200.gckpt"));
+  const auto record = nlohmann::json::parse(test::read_text(run_dir / "run.json"));
+  EXPECT_EQ(record.at("algo"), "optidice");
+  EXPECT_FLOAT_EQ(record.at("optidice").at("alpha").get<float>(), 0.5f);
+  const Checkpoint c = load_checkpoint(run_dir / "checkpoint-200.gckpt");
+  EXPECT_EQ(c.algo, "optidice");
+  EXPECT_EQ(c.q_spec.output_dim, 3);   // policy logits
+  EXPECT_EQ(c.xi_spec.output_dim, 1);  // nu
+
+  const CliResult q =
+      run_cli("q --checkpoint " + quoted(run_dir) + " --obs " + quoted(data / "states.csv"),
+              scratch.path());
+  ASSERT_EQ(q.exit_code, 0) << q.err;
+  std::istringstream table(q.out);
+  std::string header, line;
+  std::getline(table, header);
+  EXPECT_EQ(header, "q0,q1,q2,v,pi0,pi1,pi2");
+  int rows = 0;
+  while (std::getline(table, line)) ++rows;
+  EXPECT_EQ(rows, 6);
+}
+
+TEST(OptiDiceCli, RefusesOptiDiceFlagsWithoutOptiDice) {
+  const ScratchDir scratch("OptiDiceCliRefuses");
+  const fs::path data = scratch.path() / "data";
+  ASSERT_EQ(run_cli("tabular --out " + quoted(data) + " --episodes 50", scratch.path()).exit_code,
+            0);
+  const CliResult r = run_cli("train --algo cql --dataset " + quoted(data) + " --out " +
+                                  quoted(scratch.path() / "run") + " --optidice-alpha 2 --iters 10",
+                              scratch.path());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("--algo optidice"));
+}
+
+}  // namespace
+}  // namespace gladius
