@@ -12,5 +12,7 @@ void register_tabular_command(CLI::App& app);
 void register_eval_command(CLI::App& app);
 void register_collect_command(CLI::App& app);
 void register_ppo_command(CLI::App& app);
+// Also registers sweep-merge.
+void register_sweep_command(CLI::App& app);
 
 }  // namespace gladius::cli

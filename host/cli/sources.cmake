@@ -8,4 +8,6 @@ set(gladius_cli_sources
   cli/eval_command.cpp
   cli/collect_command.cpp
   cli/ppo_command.cpp
+  cli/sweep_command.cpp
+  cli/sweep_results.cpp
 )

@@ -38,6 +38,8 @@
 #include "gladius/optidice_trainer.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/replica_evaluation.hpp"
+#include "host/core/algo_defaults.hpp"
 #include "host/core/atomic_file.hpp"
 #include "host/core/config_json.hpp"
 
@@ -62,21 +64,14 @@ struct TrainOptions {
   bool force = false;
 };
 
-bool is_paper_env(const std::string& id) {
-  return id == "CartPole-v1" || id == "Acrobot-v1" || id == "LunarLander-v3";
-}
-
 OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta) {
-  OffGladiusConfig c;
+  OffGladiusConfig c = algo_common_defaults(o.algo, meta.env_id);
   if (is_paper_env(meta.env_id)) {
     if (o.algo == "cql") {
-      c = CqlConfig::paper_defaults(meta.env_id).common;
       std::cout << "using the CQL defaults for " << meta.env_id << "\n";
     } else if (o.algo == "optidice") {
-      c = OptiDiceConfig::paper_defaults(meta.env_id).common;
       std::cout << "using the OptiDICE defaults for " << meta.env_id << "\n";
     } else {
-      c = OffGladiusConfig::paper_defaults(meta.env_id);
       std::cout << "using the paper's " << meta.env_id << " defaults (Appendix B.2)\n";
     }
   }
@@ -209,19 +204,13 @@ void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMeta
   parse_q_policy_kind(o.eval_policy);
 }
 
-// Each replica's current Q policy over the same episodes (seeds eval_seed + i), so rows at
-// different iterations compare like with like.
 template <class Trainer>
 EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer& trainer,
                           const OffGladiusConfig& config) {
   EvalRow row;
-  const QPolicyKind kind = parse_q_policy_kind(o.eval_policy);
-  for (int r = 0; r < trainer.replicas(); ++r) {
-    const ReplicaState state = trainer.state(r);
-    const auto policy =
-        make_q_policy(backend, trainer.q_layout(), state.q_params, kind,
-                      config.replicas[static_cast<std::size_t>(r)].lambda, o.eval_episodes);
-    const EvaluationSummary s = evaluate_policy(o.env, *policy, o.eval_episodes, o.eval_seed);
+  for (const EvaluationSummary& s :
+       cli::evaluate_replicas(backend, trainer, config, o.env, parse_q_policy_kind(o.eval_policy),
+                              o.eval_episodes, o.eval_seed)) {
     row.push_back(EvalResult{s.mean, s.std});
   }
   return row;

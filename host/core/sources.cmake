@@ -12,4 +12,6 @@ set(gladius_core_sources
   core/atomic_file.cpp
   core/checkpoint.cpp
   core/tabular_mdp.cpp
+  core/algo_defaults.cpp
+  core/sweep_grid.cpp
 )

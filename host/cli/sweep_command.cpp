@@ -1,0 +1,208 @@
+// gladius sweep: expands a grid file (host/core/sweep_grid.hpp) into runs and trains them, the
+// runs that differ only in per-replica values packed into one trainer as replicas; writes
+// DIR/results.csv (DIR/results-shard-i-of-N.csv with --shard) and DIR/curves/<id>.csv.
+// gladius sweep-merge: joins the shard tables of DIR into DIR/results.csv.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "gladius/backend.hpp"
+#include "gladius/cql_trainer.hpp"
+#include "gladius/dataset.hpp"
+#include "gladius/envs.hpp"
+#include "gladius/evaluation.hpp"
+#include "gladius/off_gladius_trainer.hpp"
+#include "gladius/optidice_trainer.hpp"
+#include "host/cli/commands.hpp"
+#include "host/cli/replica_evaluation.hpp"
+#include "host/cli/sweep_results.hpp"
+#include "host/core/algo_defaults.hpp"
+#include "host/core/atomic_file.hpp"
+#include "host/core/sweep_grid.hpp"
+
+namespace gladius::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SweepOptions {
+  std::string grid, out, backend = "cpu", shard;
+  bool plan = false;
+};
+
+// What evaluation a group gets: none for env "none".
+struct EvalSettings {
+  bool enabled = false;
+  std::int64_t every = 1000;
+  int episodes = 10;
+};
+
+// The settings every run of a group shares: the algorithm's defaults for the environment,
+// then the grid's scalars; the replicas are the group's runs.
+OffGladiusConfig group_config(const SweepGrid& grid, const std::vector<SweepRun>& group) {
+  const SweepRun& first = group.front();
+  OffGladiusConfig c = algo_common_defaults(first.algo, grid.datasets[first.dataset].env);
+  if (grid.iterations) c.iterations = *grid.iterations;
+  if (grid.batch) c.batch = *grid.batch;
+  if (grid.xi_steps) c.xi_steps = *grid.xi_steps;
+  if (grid.log_every) c.log_every = *grid.log_every;
+  if (grid.hidden) c.hidden = *grid.hidden;
+  c.replicas.clear();
+  for (const SweepRun& r : group) c.replicas.push_back({r.seed, r.lr_q, r.lr_xi, r.lambda});
+  c.validate();
+  return c;
+}
+
+// Trains one group to its iterations, reading metrics every log_every and evaluating every
+// eval_every iterations and at the end; writes each run's curve and returns its result row.
+template <class Trainer>
+std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer,
+                                     const OffGladiusConfig& config, const EvalSettings& eval,
+                                     const SweepDataset& dataset,
+                                     const std::vector<SweepRun>& group, const fs::path& out) {
+  const std::size_t R = group.size();
+  std::vector<std::ostringstream> curves(R);
+  for (auto& c : curves) c << "iteration,descent_loss,ascent_loss,mean_q,eval_return\n";
+  std::vector<SweepResult> results(R);
+  auto next_multiple = [](std::int64_t at, std::int64_t every) { return (at / every + 1) * every; };
+  while (trainer.iteration() < config.iterations) {
+    std::int64_t stop =
+        std::min(next_multiple(trainer.iteration(), config.log_every), config.iterations);
+    if (eval.enabled) stop = std::min(stop, next_multiple(trainer.iteration(), eval.every));
+    trainer.train(stop - trainer.iteration());
+    const TrainingMetrics m = trainer.read_metrics();
+    std::vector<EvaluationSummary> returns;
+    if (eval.enabled && (m.iteration % eval.every == 0 || m.iteration == config.iterations)) {
+      returns = evaluate_replicas(backend, trainer, config, dataset.env, QPolicyKind::kGreedy,
+                                  eval.episodes, 0);
+    }
+    for (std::size_t r = 0; r < R; ++r) {
+      if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
+        // A diverged run is a result, not a reason to drop the rest of the sweep.
+        std::cout << "note: " << group[r].name << " diverged at iteration " << m.iteration << "\n";
+      }
+      curves[r] << m.iteration << ',' << format_exact(m.descent_loss[r]) << ','
+                << format_exact(m.ascent_loss[r]) << ',' << format_exact(m.mean_q[r]) << ',';
+      SweepResult& res = results[r];
+      res.final_descent_loss = m.descent_loss[r];
+      if (!returns.empty()) {
+        const double v = returns[r].mean;
+        curves[r] << format_exact(v);
+        res.final_eval_return = v;
+        res.best_eval_return = std::max(res.best_eval_return.value_or(v), v);
+      }
+      curves[r] << '\n';
+    }
+  }
+  for (std::size_t r = 0; r < R; ++r) {
+    SweepResult& res = results[r];
+    res.run = group[r];
+    res.env = dataset.env;
+    res.iterations = trainer.iteration();
+    res.curve = "curves/" + std::to_string(group[r].id) + ".csv";
+    write_file_atomically(out / res.curve, curves[r].str());
+  }
+  return results;
+}
+
+std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<SweepRun>& group,
+                                   Backend& backend, const fs::path& out) {
+  const SweepRun& first = group.front();
+  const SweepDataset& dataset = grid.datasets[first.dataset];
+  const OffGladiusConfig config = group_config(grid, group);
+  const Dataset data = load_minari(dataset.path);
+  EvalSettings eval;
+  eval.enabled = dataset.env != "none";
+  eval.every = grid.eval_every.value_or(eval.every);
+  eval.episodes = grid.eval_episodes.value_or(eval.episodes);
+  std::cout << "training " << group.size() << " run" << (group.size() == 1 ? "" : "s") << " of "
+            << dataset.label << "/" << first.algo << " on " << backend.name() << "\n";
+  auto check_fits = [&](const MlpLayout& layout) {
+    if (eval.enabled) check_q_network_fits(layout.spec(), dataset.env, "dataset " + dataset.path);
+  };
+  if (first.algo == "cql") {
+    CqlConfig c = is_paper_env(dataset.env) ? CqlConfig::paper_defaults(dataset.env) : CqlConfig{};
+    c.common = config;
+    c.alpha = first.cql_alpha.value_or(c.alpha);
+    c.validate();
+    CqlTrainer trainer(backend, data, c);
+    check_fits(trainer.q_layout());
+    return train_group(backend, trainer, config, eval, dataset, group, out);
+  }
+  if (first.algo == "optidice") {
+    OptiDiceConfig c =
+        is_paper_env(dataset.env) ? OptiDiceConfig::paper_defaults(dataset.env) : OptiDiceConfig{};
+    c.common = config;
+    c.validate();
+    OptiDiceTrainer trainer(backend, data, c);
+    check_fits(trainer.q_layout());
+    return train_group(backend, trainer, config, eval, dataset, group, out);
+  }
+  OffGladiusTrainer trainer(backend, data, config);
+  check_fits(trainer.q_layout());
+  return train_group(backend, trainer, config, eval, dataset, group, out);
+}
+
+void run_sweep(const SweepOptions& o) {
+  const SweepGrid grid = load_sweep_grid(o.grid);
+  const std::vector<SweepRun> all = expand_sweep(grid);
+  std::optional<std::pair<std::size_t, std::size_t>> shard;
+  if (!o.shard.empty()) shard = parse_shard(o.shard);
+  const std::vector<SweepRun> mine = shard ? shard_runs(all, shard->first, shard->second) : all;
+  const auto groups = pack_runs(mine);
+  std::cout << all.size() << " runs in the grid; this " << (shard ? "shard" : "sweep") << " trains "
+            << mine.size() << " in " << groups.size() << " group" << (groups.size() == 1 ? "" : "s")
+            << "\n";
+  if (o.plan) {
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      for (const SweepRun& r : groups[g]) {
+        std::cout << "run " << r.id << " group " << g << " " << r.name << "\n";
+      }
+    }
+    return;
+  }
+  const fs::path out = o.out;
+  std::unique_ptr<Backend> backend = make_backend(o.backend);
+  std::vector<SweepResult> results;
+  for (const auto& group : groups) {
+    auto part = run_group(grid, group, *backend, out);
+    results.insert(results.end(), part.begin(), part.end());
+  }
+  std::sort(results.begin(), results.end(),
+            [](const SweepResult& a, const SweepResult& b) { return a.run.id < b.run.id; });
+  const fs::path table = out / results_file_name(shard);
+  write_file_atomically(table, format_results_table(results));
+  std::cout << "wrote " << table.string() << "\n";
+}
+
+}  // namespace
+
+void register_sweep_command(CLI::App& app) {
+  auto o = std::make_shared<SweepOptions>();
+  CLI::App* cmd = app.add_subcommand("sweep", "Train every run of a grid file (see README)");
+  cmd->add_option("--grid", o->grid, "Grid TOML file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--out", o->out, "Sweep folder for results.csv and curves/")->required();
+  cmd->add_option("--backend", o->backend, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));
+  cmd->add_option("--shard", o->shard,
+                  "i/N: train only the runs whose id % N == i (e.g. $SLURM_ARRAY_TASK_ID/8)");
+  cmd->add_flag("--plan", o->plan, "Print the runs and their groups, train nothing");
+  cmd->callback([o] { run_sweep(*o); });
+
+  auto dir = std::make_shared<std::string>();
+  CLI::App* merge = app.add_subcommand(
+      "sweep-merge", "Join DIR/results-shard-i-of-N.csv into DIR/results.csv, sorted by id");
+  merge->add_option("--out", *dir, "Sweep folder the shards wrote to")->required();
+  merge->callback([dir] {
+    const std::size_t n = merge_shard_tables(*dir);
+    std::cout << "merged " << n << " runs into " << (fs::path(*dir) / "results.csv").string()
+              << "\n";
+  });
+}
+
+}  // namespace gladius::cli

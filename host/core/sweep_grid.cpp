@@ -1,0 +1,298 @@
+#include "host/core/sweep_grid.hpp"
+
+#include <cpptoml.h>
+
+#include <charconv>
+#include <cmath>
+#include <map>
+#include <set>
+#include <stdexcept>
+#include <tuple>
+
+#include "gladius/cql_trainer.hpp"
+#include "host/core/algo_defaults.hpp"
+
+namespace gladius {
+namespace {
+
+[[noreturn]] void fail(const std::string& where, const std::string& key, const std::string& what) {
+  throw std::invalid_argument(where + ": key '" + key + "' " + what);
+}
+
+// A positive finite number or a non-empty list of them.
+std::vector<float> read_positive_list(const cpptoml::table& root, const std::string& key,
+                                      const std::string& where) {
+  std::vector<double> values;
+  if (auto one = root.get_as<double>(key)) {
+    values.push_back(*one);
+  } else if (auto list = root.get_array_of<double>(key)) {
+    values = *list;
+    if (values.empty()) fail(where, key, "is an empty list; give at least one value");
+  } else {
+    fail(where, key, "must be a positive number or a list of them, e.g. [3e-4, 1e-3]");
+  }
+  std::vector<float> out;
+  for (double v : values) {
+    if (!(v > 0) || !std::isfinite(v)) {
+      fail(where, key, "holds " + std::to_string(v) + "; every value must be positive and finite");
+    }
+    out.push_back(static_cast<float>(v));
+  }
+  return out;
+}
+
+std::int64_t read_positive_int(const cpptoml::table& root, const std::string& key,
+                               const std::string& where) {
+  auto v = root.get_as<std::int64_t>(key);
+  if (!v) fail(where, key, "must be an integer");
+  if (*v < 1) fail(where, key, "must be at least 1 (got " + std::to_string(*v) + ")");
+  return *v;
+}
+
+int read_positive_int32(const cpptoml::table& root, const std::string& key,
+                        const std::string& where) {
+  const std::int64_t v = read_positive_int(root, key, where);
+  if (v > 1 << 30) fail(where, key, "is too large");
+  return static_cast<int>(v);
+}
+
+std::vector<std::string> read_algos(const cpptoml::table& root, const std::string& where) {
+  std::vector<std::string> algos;
+  if (auto one = root.get_as<std::string>("algo")) {
+    algos.push_back(*one);
+  } else if (auto list = root.get_array_of<std::string>("algo")) {
+    algos = *list;
+    if (algos.empty()) fail(where, "algo", "is an empty list; give at least one algorithm");
+  } else {
+    fail(where, "algo", "must be off-gladius, cql, optidice or a list of them");
+  }
+  std::set<std::string> seen;
+  for (const std::string& a : algos) {
+    if (a != "off-gladius" && a != "cql" && a != "optidice") {
+      fail(where, "algo", "holds '" + a + "'; expected off-gladius, cql or optidice");
+    }
+    if (!seen.insert(a).second) fail(where, "algo", "lists '" + a + "' twice");
+  }
+  return algos;
+}
+
+std::vector<std::uint64_t> read_seeds(const cpptoml::table& root, const std::string& where) {
+  std::vector<std::uint64_t> seeds;
+  if (auto count = root.get_as<std::int64_t>("seeds")) {
+    if (*count < 1) fail(where, "seeds", "must be at least 1 (a count) or a list of seeds");
+    for (std::int64_t s = 0; s < *count; ++s) seeds.push_back(static_cast<std::uint64_t>(s));
+  } else if (auto list = root.get_array_of<std::int64_t>("seeds")) {
+    if (list->empty()) fail(where, "seeds", "is an empty list; give at least one seed");
+    std::set<std::int64_t> seen;
+    for (std::int64_t s : *list) {
+      if (s < 0) fail(where, "seeds", "holds " + std::to_string(s) + "; seeds are non-negative");
+      if (!seen.insert(s).second) fail(where, "seeds", "lists " + std::to_string(s) + " twice");
+      seeds.push_back(static_cast<std::uint64_t>(s));
+    }
+  } else {
+    fail(where, "seeds", "must be a count (e.g. 3 for seeds 0, 1, 2) or a list of seeds");
+  }
+  return seeds;
+}
+
+std::vector<SweepDataset> read_datasets(const cpptoml::table& root, const std::string& where,
+                                        const std::filesystem::path& base) {
+  auto tables = root.get_table_array("dataset");
+  if (!tables) {
+    fail(where, "dataset",
+         "must be [[dataset]] tables, each with env = \"CartPole-v1\" (or \"none\") and path");
+  }
+  std::vector<SweepDataset> out;
+  std::set<std::string> labels;
+  for (const auto& t : *tables) {
+    for (const auto& [key, value] : *t) {
+      if (key != "env" && key != "path" && key != "name") {
+        fail(where, "dataset." + key, "is unknown (a [[dataset]] has env, path and name)");
+      }
+    }
+    auto env = t->get_as<std::string>("env");
+    auto path = t->get_as<std::string>("path");
+    if (!env || env->empty()) fail(where, "dataset.env", "must be an environment id or \"none\"");
+    if (!path || path->empty()) fail(where, "dataset.path", "must be a Minari dataset's path");
+    SweepDataset d;
+    d.env = *env;
+    const std::filesystem::path p = *path;
+    d.path = (p.is_relative() ? base / p : p).string();
+    d.label = t->get_as<std::string>("name").value_or(*env);
+    if (d.label.empty() || d.label.find_first_of(",/\n") != std::string::npos) {
+      fail(where, "dataset.name",
+           "'" + d.label + "' must be non-empty without ',' '/' or newlines");
+    }
+    if (!labels.insert(d.label).second) {
+      fail(where, "dataset",
+           "has two entries labelled '" + d.label + "'; give one of them name = \"...\"");
+    }
+    out.push_back(d);
+  }
+  if (out.empty()) fail(where, "dataset", "has no entries");
+  return out;
+}
+
+}  // namespace
+
+SweepGrid load_sweep_grid(const std::filesystem::path& file) {
+  const std::string where = file.string();
+  std::shared_ptr<cpptoml::table> root;
+  try {
+    root = cpptoml::parse_file(where);
+  } catch (const cpptoml::parse_exception& e) {
+    // cpptoml reads 3e-4 inside a list as an integer; the fix is a decimal point.
+    const std::string what = e.what();
+    const bool mixed = what.find("homogeneous") != std::string::npos;
+    throw std::invalid_argument(where + ": not valid TOML: " + what +
+                                (mixed ? " (write every number of a list with a decimal point, "
+                                         "e.g. [3.0e-4, 1.0e-3], [1.0, 0.5])"
+                                       : ""));
+  }
+  static const std::set<std::string> kKnown = {
+      "algo",  "dataset",  "lr_q",   "lr_xi",      "lambda",     "cql_alpha",     "seeds",
+      "batch", "xi_steps", "hidden", "iterations", "eval_every", "eval_episodes", "log_every"};
+  for (const auto& [key, value] : *root) {
+    if (!kKnown.count(key)) {
+      throw std::invalid_argument(
+          where + ": unknown key '" + key +
+          "' (known: algo, [[dataset]], lr_q, lr_xi, lambda, cql_alpha, seeds, batch, "
+          "xi_steps, hidden, iterations, eval_every, eval_episodes, log_every)");
+    }
+  }
+  SweepGrid g;
+  g.algos = read_algos(*root, where);
+  g.datasets = read_datasets(*root, where, file.parent_path());
+  for (auto [key, list] : {std::pair{"lr_q", &g.lr_q}, std::pair{"lr_xi", &g.lr_xi},
+                           std::pair{"lambda", &g.lambda}, std::pair{"cql_alpha", &g.cql_alpha}}) {
+    if (root->contains(key)) *list = read_positive_list(*root, key, where);
+  }
+  if (root->contains("cql_alpha") &&
+      std::find(g.algos.begin(), g.algos.end(), "cql") == g.algos.end()) {
+    fail(where, "cql_alpha", "needs algo to include cql");
+  }
+  if (root->contains("seeds")) g.seeds = read_seeds(*root, where);
+  if (root->contains("iterations")) g.iterations = read_positive_int(*root, "iterations", where);
+  if (root->contains("log_every")) g.log_every = read_positive_int(*root, "log_every", where);
+  if (root->contains("eval_every")) g.eval_every = read_positive_int(*root, "eval_every", where);
+  if (root->contains("batch")) g.batch = read_positive_int32(*root, "batch", where);
+  if (root->contains("xi_steps")) g.xi_steps = read_positive_int32(*root, "xi_steps", where);
+  if (root->contains("eval_episodes")) {
+    g.eval_episodes = read_positive_int32(*root, "eval_episodes", where);
+  }
+  if (root->contains("hidden")) {
+    auto widths = root->get_array_of<std::int64_t>("hidden");
+    if (!widths)
+      fail(where, "hidden", "must be a list of layer widths, e.g. [128, 128] ([] linear)");
+    std::vector<int> h;
+    for (std::int64_t w : *widths) {
+      if (w < 1 || w > 1 << 20) fail(where, "hidden", "widths must be positive");
+      h.push_back(static_cast<int>(w));
+    }
+    g.hidden = h;
+  }
+  return g;
+}
+
+std::string format_float(float value) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, value);
+  return std::string(buf, r.ptr);
+}
+
+std::vector<SweepRun> expand_sweep(const SweepGrid& grid) {
+  std::vector<SweepRun> runs;
+  for (std::size_t d = 0; d < grid.datasets.size(); ++d) {
+    const std::string& env = grid.datasets[d].env;
+    for (const std::string& algo : grid.algos) {
+      const ReplicaConfig base = algo_common_defaults(algo, env).replicas.front();
+      const bool cql = algo == "cql", gladius = algo == "off-gladius";
+      std::vector<std::optional<float>> alphas = {std::nullopt};
+      if (cql) {
+        alphas.clear();
+        if (grid.cql_alpha.empty()) {
+          alphas.push_back(is_paper_env(env) ? CqlConfig::paper_defaults(env).alpha
+                                             : CqlConfig{}.alpha);
+        }
+        for (float a : grid.cql_alpha) alphas.push_back(a);
+      }
+      auto or_default = [](const std::vector<float>& list, float fallback) {
+        return list.empty() ? std::vector<float>{fallback} : list;
+      };
+      const auto lr_q = or_default(grid.lr_q, base.lr_q);
+      const auto lr_xi = cql ? std::vector<float>{base.lr_xi} : or_default(grid.lr_xi, base.lr_xi);
+      const auto lambda =
+          gladius ? or_default(grid.lambda, base.lambda) : std::vector<float>{base.lambda};
+      for (const auto& alpha : alphas)
+        for (float q : lr_q)
+          for (float x : lr_xi)
+            for (float l : lambda)
+              for (std::uint64_t seed : grid.seeds) {
+                SweepRun r;
+                r.id = runs.size();
+                r.dataset = d;
+                r.algo = algo;
+                r.lr_q = q;
+                r.lr_xi = x;
+                r.lambda = l;
+                if (!cql) r.lr_xi_used = x;
+                if (gladius) r.lambda_used = l;
+                r.cql_alpha = alpha;
+                r.seed = seed;
+                r.name = grid.datasets[d].label + "/" + algo + "/";
+                if (alpha) r.name += "cql_alpha=" + format_float(*alpha) + ",";
+                r.name += "lr_q=" + format_float(q);
+                if (r.lr_xi_used) r.name += ",lr_xi=" + format_float(x);
+                if (r.lambda_used) r.name += ",lambda=" + format_float(l);
+                r.name += ",seed=" + std::to_string(seed);
+                runs.push_back(std::move(r));
+              }
+    }
+  }
+  return runs;
+}
+
+std::vector<SweepRun> shard_runs(const std::vector<SweepRun>& runs, std::size_t index,
+                                 std::size_t count) {
+  if (count == 0 || index >= count) {
+    throw std::invalid_argument("shard " + std::to_string(index) + "/" + std::to_string(count) +
+                                " is invalid: need 0 <= i < N");
+  }
+  std::vector<SweepRun> out;
+  for (const SweepRun& r : runs) {
+    if (r.id % count == index) out.push_back(r);
+  }
+  return out;
+}
+
+std::pair<std::size_t, std::size_t> parse_shard(const std::string& text) {
+  const auto slash = text.find('/');
+  auto number = [&](std::string_view s, std::size_t& out) {
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), out);
+    return r.ec == std::errc{} && r.ptr == s.data() + s.size() && !s.empty();
+  };
+  std::size_t i = 0, n = 0;
+  const std::string_view all = text;
+  if (slash == std::string::npos || !number(all.substr(0, slash), i) ||
+      !number(all.substr(slash + 1), n) || n == 0 || i >= n) {
+    throw std::invalid_argument("--shard " + text +
+                                ": expected i/N with 0 <= i < N, e.g. 0/8 (Slurm: "
+                                "$SLURM_ARRAY_TASK_ID/8)");
+  }
+  return {i, n};
+}
+
+std::vector<std::vector<SweepRun>> pack_runs(const std::vector<SweepRun>& runs) {
+  using Key = std::tuple<std::size_t, std::string, std::optional<float>>;
+  std::map<Key, std::size_t> index;
+  std::vector<std::vector<SweepRun>> groups;
+  for (const SweepRun& r : runs) {
+    const Key key{r.dataset, r.algo, r.cql_alpha};
+    auto [it, fresh] = index.try_emplace(key, groups.size());
+    if (fresh) groups.emplace_back();
+    groups[it->second].push_back(r);
+  }
+  return groups;
+}
+
+}  // namespace gladius
