@@ -66,7 +66,8 @@ void mlp_backward_reference(const MlpLayout& layout, int rows, const T* params, 
     if (l == 0) {
       RowMap<T>(grad_input, rows, layer.in) = g_prev;
     } else {
-      g = (xm.array() > T(0)).select(g_prev, T(0));
+      // The ReLU mask as a product: Eigen vectorises it, where select() runs ~5x slower.
+      g.array() = g_prev.array() * (xm.array() > T(0)).template cast<T>();
     }
   }
 }
