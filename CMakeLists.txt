@@ -49,6 +49,12 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(cpptoml REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# MPI runs `gladius sweep --mpi` under mpirun (one rank per GPU); optional.
+find_package(MPI QUIET COMPONENTS CXX)
+option(GLADIUS_MPI "Build the MPI path of gladius sweep" ${MPI_CXX_FOUND})
+if(GLADIUS_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
 configure_file(cmake/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/include/gladius/version.hpp" @ONLY)
 

@@ -36,4 +36,8 @@ set_target_properties(gladius_cli PROPERTIES OUTPUT_NAME gladius
                       RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_include_directories(gladius_cli PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(gladius_cli PRIVATE gladius_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(GLADIUS_MPI)
+  target_compile_definitions(gladius_cli PRIVATE GLADIUS_HAVE_MPI=1)
+  target_link_libraries(gladius_cli PRIVATE MPI::MPI_CXX)
+endif()
 gladius_warnings(gladius_cli)

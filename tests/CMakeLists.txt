@@ -51,3 +51,14 @@ add_test(NAME package_consumer
                  -DGLADIUS_CUDA=${GLADIUS_CUDA}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 set_tests_properties(package_consumer PROPERTIES TIMEOUT 600)
+
+# `gladius sweep --mpi` under mpirun -np 2 on the CPU gives the same table as one process.
+if(GLADIUS_MPI)
+  add_test(NAME sweep_mpi_two_ranks
+           COMMAND ${CMAKE_COMMAND}
+                   -DGLADIUS=$<TARGET_FILE:gladius_cli>
+                   -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                   -DSCRATCH_DIR=${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi_scratch
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cpu/sweep/run_mpi_sweep_test.cmake)
+  set_tests_properties(sweep_mpi_two_ranks PROPERTIES TIMEOUT 300)
+endif()

@@ -9,5 +9,6 @@ set(gladius_cli_sources
   cli/collect_command.cpp
   cli/ppo_command.cpp
   cli/sweep_command.cpp
+  cli/sweep_mpi.cpp
   cli/sweep_results.cpp
 )

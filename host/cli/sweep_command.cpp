@@ -21,6 +21,7 @@
 #include "gladius/optidice_trainer.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/replica_evaluation.hpp"
+#include "host/cli/sweep_mpi.hpp"
 #include "host/cli/sweep_results.hpp"
 #include "host/core/algo_defaults.hpp"
 #include "host/core/atomic_file.hpp"
@@ -33,6 +34,7 @@ namespace fs = std::filesystem;
 
 struct SweepOptions {
   std::string grid, out, backend = "cpu", shard;
+  bool mpi = false;
   bool plan = false;
 };
 
@@ -149,11 +151,15 @@ std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<Swee
   return train_group(backend, trainer, config, eval, dataset, group, out);
 }
 
-void run_sweep(const SweepOptions& o) {
+void run_sweep(const SweepOptions& o, const MpiWorld* world) {
   const SweepGrid grid = load_sweep_grid(o.grid);
   const std::vector<SweepRun> all = expand_sweep(grid);
   std::optional<std::pair<std::size_t, std::size_t>> shard;
   if (!o.shard.empty()) shard = parse_shard(o.shard);
+  if (world != nullptr) {  // one shard per rank
+    shard = std::make_pair(static_cast<std::size_t>(world->rank),
+                           static_cast<std::size_t>(world->size));
+  }
   const std::vector<SweepRun> mine = shard ? shard_runs(all, shard->first, shard->second) : all;
   const auto groups = pack_runs(mine);
   std::cout << all.size() << " runs in the grid; this " << (shard ? "shard" : "sweep") << " trains "
@@ -168,7 +174,10 @@ void run_sweep(const SweepOptions& o) {
     return;
   }
   const fs::path out = o.out;
-  std::unique_ptr<Backend> backend = make_backend(o.backend);
+  // Under MPI each rank of a host takes its own GPU.
+  std::unique_ptr<Backend> backend = world != nullptr && o.backend == "cuda"
+                                         ? make_cuda_backend(world->local_rank)
+                                         : make_backend(o.backend);
   std::vector<SweepResult> results;
   for (const auto& group : groups) {
     auto part = run_group(grid, group, *backend, out);
@@ -176,9 +185,32 @@ void run_sweep(const SweepOptions& o) {
   }
   std::sort(results.begin(), results.end(),
             [](const SweepResult& a, const SweepResult& b) { return a.run.id < b.run.id; });
+  if (world != nullptr) {
+    gather_results(*world, format_results_table(results), out);
+    if (world->rank == 0) std::cout << "wrote " << (out / "results.csv").string() << "\n";
+    return;
+  }
   const fs::path table = out / results_file_name(shard);
   write_file_atomically(table, format_results_table(results));
   std::cout << "wrote " << table.string() << "\n";
+}
+
+// With --mpi every rank runs the sweep; an error on one rank aborts them all.
+void run_sweep_command(const SweepOptions& o) {
+  if (!o.mpi) return run_sweep(o, nullptr);
+  if (!o.shard.empty()) {
+    throw std::invalid_argument(
+        "--mpi and --shard exclude each other: under MPI rank r of G "
+        "trains shard r/G");
+  }
+  const MpiWorld world = start_mpi();
+  try {
+    run_sweep(o, &world);
+  } catch (const std::exception& e) {
+    std::cerr << "gladius: error: rank " << world.rank << ": " << e.what() << "\n";
+    abort_mpi();
+  }
+  finish_mpi();
 }
 
 }  // namespace
@@ -192,7 +224,10 @@ void register_sweep_command(CLI::App& app) {
   cmd->add_option("--shard", o->shard,
                   "i/N: train only the runs whose id % N == i (e.g. $SLURM_ARRAY_TASK_ID/8)");
   cmd->add_flag("--plan", o->plan, "Print the runs and their groups, train nothing");
-  cmd->callback([o] { run_sweep(*o); });
+  cmd->add_flag("--mpi", o->mpi,
+                "Under mpirun -np G: rank r trains shard r/G (on GPU r of its host with "
+                "--backend cuda) and rank 0 writes results.csv");
+  cmd->callback([o] { run_sweep_command(*o); });
 
   auto dir = std::make_shared<std::string>();
   CLI::App* merge = app.add_subcommand(

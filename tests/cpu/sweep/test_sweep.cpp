@@ -189,6 +189,13 @@ TEST_F(SweepTest, BadGridsAreRefusedWithOneLineNamingFileAndKey) {
       dir.path());
   EXPECT_NE(shard.exit_code, 0);
   EXPECT_EQ(shard.err_lines(), 1) << shard.err;
+  // Under MPI the rank picks the shard: both together are refused before MPI starts.
+  const CliResult both = run_cli("sweep --grid '" + grid("ok2.toml", "algo = \"cql\"\n").string() +
+                                     "' --out o --mpi --shard 0/2",
+                                 dir.path());
+  EXPECT_NE(both.exit_code, 0);
+  EXPECT_EQ(both.err_lines(), 1) << both.err;
+  EXPECT_NE(both.err.find("--mpi and --shard"), std::string::npos) << both.err;
 }
 
 }  // namespace
