@@ -20,7 +20,6 @@
 #include "host/core/trainer_support.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -86,8 +85,7 @@ CqlTrainer::CqlTrainer(Backend& backend, const Dataset& data, CqlConfig config)
       q_layout_(MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}),
       num_actions_(data.num_actions),
       buffers_(std::make_unique<Buffers>()) {
-  static std::atomic<std::uint64_t> next_id{0};
-  graph_key_ = "cql-iteration-" + std::to_string(next_id++);  // graphs bake in these buffers
+  graph_key_ = unique_graph_key("cql");
   config_.validate();
   Buffers& b = *buffers_;
   b.data = upload_training_dataset(backend_, data);

@@ -6,7 +6,6 @@
 // Everything stays on the backend; the iteration counter lives there too, so the CUDA backend
 // replays the captured iteration without host work.
 #include <algorithm>
-#include <atomic>
 #include <stdexcept>
 #include <string>
 
@@ -45,7 +44,7 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
       q_layout_(MlpSpec{data.obs_dim, config_.hidden, data.num_actions}),
       xi_layout_(MlpSpec{data.obs_dim, config_.hidden, data.num_actions}),
       num_actions_(data.num_actions),
-      graph_key_(make_graph_key()),
+      graph_key_(unique_graph_key("off-gladius")),
       buffers_(std::make_unique<Buffers>()) {
   config_.validate();
   Buffers& b = *buffers_;
@@ -107,12 +106,6 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
 }
 
 OffGladiusTrainer::~OffGladiusTrainer() = default;
-
-std::string OffGladiusTrainer::make_graph_key() {
-  // A captured iteration bakes in this trainer's buffers: no two trainers may share a key.
-  static std::atomic<std::uint64_t> next_id{0};
-  return "off-gladius-iteration-" + std::to_string(next_id++);
-}
 
 void OffGladiusTrainer::ascent_step(int k) {
   Buffers& b = *buffers_;

@@ -21,7 +21,6 @@
 #include "host/core/trainer_support.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -89,8 +88,7 @@ OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDice
       policy_layout_(MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}),
       num_actions_(data.num_actions),
       buffers_(std::make_unique<Buffers>()) {
-  static std::atomic<std::uint64_t> next_id{0};
-  graph_key_ = "optidice-iteration-" + std::to_string(next_id++);  // graphs bake in buffers
+  graph_key_ = unique_graph_key("optidice");
   config_.validate();
   const OffGladiusConfig& c = config_.common;
   const int R = replicas();

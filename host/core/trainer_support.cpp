@@ -1,6 +1,7 @@
 #include "host/core/trainer_support.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <numeric>
 
 namespace gladius {
@@ -17,6 +18,11 @@ std::uint64_t splitmix64(std::uint64_t x) {
 
 std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream) {
   return splitmix64(splitmix64(seed) ^ stream);
+}
+
+std::string unique_graph_key(const std::string& algorithm) {
+  static std::atomic<std::uint64_t> next_id{0};
+  return algorithm + "-iteration-" + std::to_string(next_id++);
 }
 
 DeviceDataset upload_training_dataset(Backend& backend, const Dataset& data) {

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "gladius/backend.hpp"
@@ -45,6 +46,10 @@ DeviceDataset upload_training_dataset(Backend& backend, const Dataset& data);
 // Uploads the rows `rows` of `data`, in that order.
 DeviceDataset upload_dataset_rows(Backend& backend, const Dataset& data,
                                   const std::vector<std::size_t>& rows);
+
+// A key for Backend::repeat() that no other trainer uses: a captured iteration bakes in its
+// trainer's buffers, so two trainers must never share one.
+std::string unique_graph_key(const std::string& algorithm);
 
 // Copies R x kNumMetrics accumulated metrics back, zeroes them, and returns their means.
 TrainingMetrics read_and_reset_metrics(Backend& backend, float* metrics, int replicas,

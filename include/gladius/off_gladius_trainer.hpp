@@ -62,7 +62,6 @@ class OffGladiusTrainer {
  private:
   struct Buffers;
   void iteration_body();
-  static std::string make_graph_key();
 
   Backend& backend_;
   OffGladiusConfig config_;

@@ -12,15 +12,12 @@ namespace gladius {
 namespace {
 
 using test::CliResult;
+using test::quoted;
 using test::run_cli;
 using test::ScratchDir;
 using ::testing::HasSubstr;
 
 namespace fs = std::filesystem;
-
-std::string quoted(const fs::path& p) {
-  return "'" + p.string() + "'";
-}
 
 TEST(BaselineEvalCli, EveryAlgorithmsCheckpointEvaluatesGreedily) {
   const ScratchDir scratch("BaselineEvalCli");

@@ -14,15 +14,12 @@ namespace gladius {
 namespace {
 
 using test::CliResult;
+using test::quoted;
 using test::run_cli;
 using test::ScratchDir;
 using ::testing::HasSubstr;
 
 namespace fs = std::filesystem;
-
-std::string quoted(const fs::path& p) {
-  return "'" + p.string() + "'";
-}
 
 TEST(CqlCli, TrainThenQOnATabularDataset) {
   const ScratchDir scratch("CqlCliTrainThenQ");

@@ -30,6 +30,11 @@ inline std::string read_text(const std::filesystem::path& file) {
   return s.str();
 }
 
+// A path as one shell word.
+inline std::string quoted(const std::filesystem::path& p) {
+  return "'" + p.string() + "'";
+}
+
 // `args` is appended to the binary's path as shell words.
 inline CliResult run_cli(const std::string& args, const std::filesystem::path& scratch) {
   const auto out = scratch / "cli.stdout", err = scratch / "cli.stderr";

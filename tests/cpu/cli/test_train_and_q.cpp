@@ -15,6 +15,7 @@ namespace gladius {
 namespace {
 
 using test::CliResult;
+using test::quoted;
 using test::run_cli;
 using test::ScratchDir;
 using ::testing::HasSubstr;
@@ -32,7 +33,6 @@ class CliTest : public ::testing::Test {
   }
   CliResult run(const std::string& args) { return run_cli(args, dir()); }
   const fs::path& dir() const { return scratch_->path(); }
-  std::string quoted(const fs::path& p) const { return "'" + p.string() + "'"; }
 
   // A refusal: non-zero exit, exactly one line on stderr, containing every `needle`.
   void expect_refusal(const std::string& args, const std::vector<std::string>& needles) {
