@@ -5,6 +5,10 @@
 #
 #   bench/device_run.sh [gtest filter for the sanitizer runs, default: fast cases only]
 #
+# Environment: REPS (benchmark repetitions, default 5), BENCH_FILTER (a benchmark regex),
+# BENCH_TIMEOUT / SANITIZER_TIMEOUT / TORCH_TIMEOUT (seconds), TORCH_ARGS (for
+# pytorch_reference.py), SKIP_TORCH (set: no PyTorch run).
+#
 # What the GPU machine needs from the build: build-device/libs, build-device/tests,
 # build-device/bench and build-device/gladius (about 40 MiB). bench/compare_backends.sh then
 # checks that --backend cpu and --backend cuda train to the same losses.
@@ -45,12 +49,15 @@ else
 fi
 
 echo "== benchmarks"
-timeout "${BENCH_TIMEOUT:-240}" "$build/bench/gladius_gpu_bench" --benchmark_format=json --benchmark_out="$out/gpu_bench.json" \
+timeout "${BENCH_TIMEOUT:-240}" "$build/bench/gladius_gpu_bench" --benchmark_filter="${BENCH_FILTER:-.}" \
+  --benchmark_out="$out/gpu_bench.json" \
   --benchmark_out_format=json --benchmark_repetitions=${REPS:-5} \
   --benchmark_report_aggregates_only=true --benchmark_format=console 2>&1 |
   tee "$out/gpu_bench.log" | grep -E 'median|^Benchmark|ERROR' | head -80
 
-if python3 -c 'import torch; assert torch.cuda.is_available()' 2>/dev/null; then
+if [ -n "${SKIP_TORCH:-}" ]; then
+  echo "PyTorch reference skipped (SKIP_TORCH set)"
+elif python3 -c 'import torch; assert torch.cuda.is_available()' 2>/dev/null; then
   echo "== PyTorch reference"
   timeout "${TORCH_TIMEOUT:-200}" python3 bench/pytorch_reference.py ${TORCH_ARGS:-} >"$out/pytorch_reference.jsonl" 2>"$out/pytorch_reference.err"
   grep -v '^\[' "$out/pytorch_reference.jsonl" | cut -c1-200

@@ -1,6 +1,7 @@
 # CUDA device code and launchers, compiled for CMAKE_CUDA_ARCHITECTURES (90 by default) into an
 # object library that libgladius absorbs. kernels.hpp declares the launchers host/cuda calls.
 add_library(gladius_kernels OBJECT
+  multiprocessor_count.cu
   mlp_forward.cu
   mlp_backward.cu
   soft_bellman.cu

@@ -5,8 +5,9 @@
 // (the shared scheduled_step_size / adam_bias_correction, so both backends round alike)
 //   m <- b1 m + (1-b1) g;  v <- b2 v + (1-b2) g^2;  p <- p - lr_t m/bias1 / (sqrt(v/bias2) + eps)
 // Grid (chunks, replicas); each thread updates 4 consecutive floats (16-byte accesses when the
-// stride allows). *step is read here and advanced by a separate one-thread kernel afterwards,
-// so no block can see the new value.
+// stride allows). Every block reads *step, then takes a ticket; the block that takes the last
+// ticket (every block has read *step by then) advances *step and resets the ticket. So one
+// launch does the update and the count, and no block sees the new value.
 #include <cstdint>
 
 #include "gladius/adam.hpp"
@@ -19,23 +20,15 @@ namespace {
 inline constexpr int kAdamThreads = 256;
 inline constexpr int kAdamVector = 4;
 
-__global__ void __launch_bounds__(kAdamThreads) adam_kernel(AdamArgs args) {
-  const int r = blockIdx.y;
-  const std::int64_t t = *args.step + 1;
-  const StepSize step_size = args.step_size[r];
-  const float lr = scheduled_step_size(step_size.c1, step_size.c2, step_size.inverse_time,
-                                       static_cast<long long>(*args.schedule_clock + 1));
+// The floats [i0, i0 + 4) of the replica block starting at `base`.
+__device__ void update(const AdamArgs& args, std::size_t base, std::size_t i0, float lr,
+                       float bias1, float bias2) {
   const AdamConfig c = args.config;
-  const float bias1 = adam_bias_correction(c.beta1, static_cast<long long>(t));
-  const float bias2 = adam_bias_correction(c.beta2, static_cast<long long>(t));
-
-  const std::size_t base = std::size_t(r) * args.stride;
-  const std::size_t i0 = (std::size_t(blockIdx.x) * kAdamThreads + threadIdx.x) * kAdamVector;
-  if (i0 >= args.stride) return;
-  float* p = args.params + base + i0;
-  float* m = args.m + base + i0;
-  float* v = args.v + base + i0;
-  const float* g = args.grads + base + i0;
+  const std::size_t offset = base + i0;
+  float* p = args.params + offset;
+  float* m = args.m + offset;
+  float* v = args.v + offset;
+  const float* g = args.grads + offset;
   const auto bits =
       reinterpret_cast<std::uintptr_t>(args.params) | reinterpret_cast<std::uintptr_t>(args.grads) |
       reinterpret_cast<std::uintptr_t>(args.m) | reinterpret_cast<std::uintptr_t>(args.v);
@@ -58,12 +51,37 @@ __global__ void __launch_bounds__(kAdamThreads) adam_kernel(AdamArgs args) {
   }
 }
 
+__global__ void __launch_bounds__(kAdamThreads) adam_kernel(AdamArgs args, unsigned* ticket) {
+  const int r = blockIdx.y;
+  const std::int64_t t = *args.step + 1;
+  const StepSize step_size = args.step_size[r];
+  const float lr = scheduled_step_size(step_size.c1, step_size.c2, step_size.inverse_time,
+                                       static_cast<long long>(*args.schedule_clock + 1));
+  const AdamConfig c = args.config;
+  const float bias1 = adam_bias_correction(c.beta1, static_cast<long long>(t));
+  const float bias2 = adam_bias_correction(c.beta2, static_cast<long long>(t));
+
+  const std::size_t base = std::size_t(r) * args.stride;
+  const std::size_t i0 = (std::size_t(blockIdx.x) * kAdamThreads + threadIdx.x) * kAdamVector;
+  if (i0 < args.stride) update(args, base, i0, lr, bias1, bias2);
+
+  __syncthreads();  // every thread of the block has read *step
+  if (threadIdx.x == 0) {
+    __threadfence();
+    const unsigned blocks = gridDim.x * gridDim.y;
+    if (atomicAdd(ticket, 1u) == blocks - 1) {
+      *args.step = t;
+      *ticket = 0;
+    }
+  }
+}
+
 }  // namespace
 
-void adam_step(const AdamArgs& args, cudaStream_t stream) {
+void adam_step(const AdamArgs& args, unsigned* ticket, cudaStream_t stream) {
   const std::size_t per_block = std::size_t(kAdamThreads) * kAdamVector;
   const dim3 grid(unsigned((args.stride + per_block - 1) / per_block), args.replicas);
-  adam_kernel<<<grid, kAdamThreads, 0, stream>>>(args);
+  adam_kernel<<<grid, kAdamThreads, 0, stream>>>(args, ticket);
   GLADIUS_CUDA_CHECK_LAUNCH();
 }
 

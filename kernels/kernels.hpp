@@ -19,8 +19,15 @@ namespace gladius::kernels {
 void configure_mlp_forward();
 void configure_mlp_backward();
 
-// Dynamic shared memory the fused MLP kernels need for a shape (bytes).
-std::size_t mlp_shared_bytes(const MlpShape& shape);
+// Streaming multiprocessors of the current device (queried once per device).
+int multiprocessor_count();
+
+// Batch rows per block of the fused MLP kernels (16 or 32): 16 when 32-row tiles would leave
+// the card's multiprocessors short of two blocks each. Never changes a result bit.
+int mlp_tile_rows(int replicas, int rows);
+
+// Dynamic shared memory the fused MLP kernels need for a shape and tile height (bytes).
+std::size_t mlp_shared_bytes(const MlpShape& shape, int tile_rows);
 
 void mlp_forward(const MlpShape& shape, int replicas, int rows, const float* params,
                  const float* input, std::size_t input_replica_stride, float* hidden, float* output,
@@ -41,8 +48,9 @@ void cql_loss(const CqlArgs& args, cudaStream_t stream);
 void optidice_loss(const OptiDiceArgs& args, cudaStream_t stream);
 // dst[i] += src[i]; count > 0.
 void add_to(float* dst, const float* src, std::size_t count, cudaStream_t stream);
-// The Adam pass; does not touch *args.step (see increment_counter).
-void adam_step(const AdamArgs& args, cudaStream_t stream);
+// The Adam pass, which also advances *args.step. `ticket` is one device unsigned, zero
+// between launches (the kernel leaves it zero); launches that share it must not overlap.
+void adam_step(const AdamArgs& args, unsigned* ticket, cudaStream_t stream);
 void sample_transitions(const DatasetView& data, const SampleArgs& args, cudaStream_t stream);
 void increment_counter(std::int64_t* counter, cudaStream_t stream);
 

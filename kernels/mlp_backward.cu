@@ -5,7 +5,7 @@
 // and grad_input = G_1 W_1 (no ReLU on the input).
 //
 // Three launches:
-//   1. mlp_backward_data_kernel: the chain G_L -> G_1 (and grad_input) of a kTileRows tile in one
+//   1. mlp_backward_data_kernel: the chain G_L -> G_1 (and grad_input) of a row tile in one
 //      kernel, the same shared-memory ping-pong as the forward; writes G_l of every hidden
 //      layer to the workspace in the hidden-cache layout.
 //   2. weight_grad_partial_kernel: per (64 x 64 tile of dW_l, slice of kSliceRows rows, replica) a
@@ -19,13 +19,14 @@
 #include "kernels/cuda_check.hpp"
 #include "kernels/kernels.hpp"
 #include "kernels/tile_matmul.cuh"
+#include "kernels/weight_chunk_pipeline.cuh"
 
 namespace gladius::kernels {
 namespace {
 
 inline constexpr int kGradTile = 64;     // dW tile edge (outputs x inputs)
 inline constexpr int kGradChunk = 32;    // rows staged per __syncthreads
-inline constexpr int kSliceRows = 256;   // rows per partial sum
+inline constexpr int kSliceRows = 128;   // rows per partial sum
 inline constexpr int kGradThreads = 16;  // per block edge: 16 x 16 threads, 4 x 4 outputs each
 inline constexpr int kGradPerThread = kGradTile / kGradThreads;
 
@@ -33,38 +34,48 @@ int slices_for(int rows) {
   return (rows + kSliceRows - 1) / kSliceRows;
 }
 
+template <int kRows>
 __global__ void __launch_bounds__(kTileThreads)
     mlp_backward_data_kernel(MlpShape shape, int rows, const float* __restrict__ params,
                              const float* __restrict__ hidden,
                              const float* __restrict__ grad_output, float* __restrict__ delta,
                              float* __restrict__ grad_input) {
-  extern __shared__ float shared[];
-  const int act_stride = shape.max_width;
-  float* act = shared;                                // this layer's input tile
-  float* act_next = shared + kTileRows * act_stride;  // its output (the next layer's input)
-  float* w_tile = shared + 2 * kTileRows * act_stride;
+  constexpr int kRpt = kRowsPerThread<kRows>;
+  extern __shared__ float4 shared4[];
+  float* shared = reinterpret_cast<float*>(shared4);
+  const int act_stride = activation_stride(shape.max_width);
+  float* act = shared;                            // this layer's input tile
+  float* act_next = shared + kRows * act_stride;  // its output (the next layer's input)
+  float* w_ring = shared + 2 * kRows * act_stride;
 
   const int replica = blockIdx.y;
-  const int row0 = blockIdx.x * kTileRows;
-  const int valid = min(kTileRows, rows - row0);
+  const int row0 = blockIdx.x * kRows;
+  const int valid = min(kRows, rows - row0);
   const int tx = threadIdx.x, ty = threadIdx.y;
   const int tid = ty * kThreadsX + tx;
   const float* p = params + replica * shape.stride;
   const std::size_t cache_base = std::size_t(replica) * rows * shape.hidden_total;
-
   const int last = shape.num_layers - 1;
-  const int out_last = shape.out[last];
+  const int lowest = grad_input != nullptr ? 0 : 1;
+  WeightChunkPipeline<true> weights(shape, p, last, lowest, w_ring, shape.max_width);
+  weights.start();
+
+  // Rows past the batch and columns up to the next multiple of 4 are zero (see chunk_matmul).
+  const int out_last = shape.out[last], out_last_padded = activation_stride(out_last);
   const float* g = grad_output + (std::size_t(replica) * rows + row0) * out_last;
-  for (int e = tid; e < kTileRows * out_last; e += kTileThreads) {
-    const int n = e / out_last;
-    act[n * act_stride + (e - n * out_last)] = n < valid ? g[e] : 0.0f;
+  for (int e = tid; e < kRows * out_last_padded; e += kTileThreads) {
+    const int n = e / out_last_padded, k = e - n * out_last_padded;
+    act[n * act_stride + k] = n < valid && k < out_last ? g[n * out_last + k] : 0.0f;
   }
 
-  const int lowest = grad_input != nullptr ? 0 : 1;
   for (int l = last; l >= lowest; --l) {
-    const int in = shape.in[l], out = shape.out[l];
-    float acc[kRowsPerThread][kColsPerThread] = {};
-    tile_matmul<true>(act, act_stride, out, in, p + shape.weight_offset[l], w_tile, acc);
+    const int in = shape.in[l], out = shape.out[l], in_padded = activation_stride(in);
+    float acc[kRpt][kColsPerThread] = {};
+    for (int k0 = 0; k0 < out; k0 += kChunk) {
+      weights.wait();  // also a barrier: act is written
+      chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, out - k0), in, weights.chunk(), acc);
+      weights.release();
+    }
 
     if (l > 0) {
       const std::size_t offset =
@@ -74,12 +85,12 @@ __global__ void __launch_bounds__(kTileThreads)
 #pragma unroll
       for (int j = 0; j < kColsPerThread; ++j) {
         const int c = tx + kThreadsX * j;
-        if (c >= in) continue;
+        if (c >= in_padded) continue;
 #pragma unroll
-        for (int i = 0; i < kRowsPerThread; ++i) {
+        for (int i = 0; i < kRpt; ++i) {
           const int n = ty + kThreadsY * i;
           float v = 0.0f;
-          if (n < valid) {
+          if (n < valid && c < in) {
             v = a[n * in + c] > 0.0f ? acc[i][j] : 0.0f;  // relu'(z) = [a > 0]
             dst[n * in + c] = v;
           }
@@ -93,7 +104,7 @@ __global__ void __launch_bounds__(kTileThreads)
         const int c = tx + kThreadsX * j;
         if (c >= in) continue;
 #pragma unroll
-        for (int i = 0; i < kRowsPerThread; ++i) {
+        for (int i = 0; i < kRpt; ++i) {
           const int n = ty + kThreadsY * i;
           if (n < valid) dst[n * in + c] = acc[i][j];
         }
@@ -114,11 +125,41 @@ struct GradSources {
   int tile_begin[kMaxFusedLayers + 1];  // blocks of layer l: [tile_begin[l], tile_begin[l+1])
 };
 
+// A kGradChunk x kGradTile chunk of G (or a) in registers: every load is issued before the
+// first is used, and the next chunk's loads fly while the current one is multiplied.
+struct GradChunkStage {
+  static constexpr int kPerThread = kGradChunk * kGradTile / (kGradThreads * kGradThreads);
+  float v[kPerThread];
+
+  // Rows [n0, n0 + kGradChunk) (zero at or past n_end), columns [c0, c0 + kGradTile) of the
+  // row-major `width`-column matrix m (zero at or past width).
+  __device__ __forceinline__ void load(const float* __restrict__ m, int width, int c0, int n0,
+                                       int n_end, int tid) {
+#pragma unroll
+    for (int q = 0; q < kPerThread; ++q) {
+      const int e = tid + q * kGradThreads * kGradThreads;
+      const int nn = e / kGradTile, cc = e - nn * kGradTile;
+      const int n = n0 + nn;
+      v[q] = n < n_end && c0 + cc < width ? m[std::size_t(n) * width + c0 + cc] : 0.0f;
+    }
+  }
+
+  __device__ __forceinline__ void store(float (&tile)[kGradChunk][kGradTile], int tid) const {
+#pragma unroll
+    for (int q = 0; q < kPerThread; ++q) {
+      const int e = tid + q * kGradThreads * kGradThreads;
+      tile[e / kGradTile][e % kGradTile] = v[q];
+    }
+  }
+};
+
+// Thread (tx, ty) owns outputs o0 + 4 ty + q and inputs i0 + 4 tx + k (q, k < 4), read from
+// the staged chunks as float4s. Every sum runs over the slice's rows in order.
 __global__ void __launch_bounds__(kGradThreads* kGradThreads)
     weight_grad_partial_kernel(MlpShape shape, GradSources src, int rows, int slices,
                                float* __restrict__ partial) {
-  __shared__ float g_tile[kGradChunk][kGradTile];
-  __shared__ float a_tile[kGradChunk][kGradTile];
+  __shared__ __align__(16) float g_tile[kGradChunk][kGradTile];
+  __shared__ __align__(16) float a_tile[kGradChunk][kGradTile];
 
   int l = 0;
   while (int(blockIdx.x) >= src.tile_begin[l + 1]) ++l;
@@ -137,24 +178,24 @@ __global__ void __launch_bounds__(kGradThreads* kGradThreads)
   const int tid = ty * kGradThreads + tx;
   float acc[kGradPerThread][kGradPerThread] = {};
   float acc_bias[kGradPerThread] = {};
+  GradChunkStage g_stage, a_stage;
+  g_stage.load(g, out, o0, n_begin, n_end, tid);
+  a_stage.load(a, in, i0, n_begin, n_end, tid);
   for (int n0 = n_begin; n0 < n_end; n0 += kGradChunk) {
+    __syncthreads();  // the previous chunk is consumed
+    g_stage.store(g_tile, tid);
+    a_stage.store(a_tile, tid);
     __syncthreads();
-    for (int e = tid; e < kGradChunk * kGradTile; e += kGradThreads * kGradThreads) {
-      const int nn = e / kGradTile, cc = e % kGradTile;
-      const int n = n0 + nn;
-      const bool row_ok = n < n_end;
-      g_tile[nn][cc] = row_ok && o0 + cc < out ? g[std::size_t(n) * out + o0 + cc] : 0.0f;
-      a_tile[nn][cc] = row_ok && i0 + cc < in ? a[std::size_t(n) * in + i0 + cc] : 0.0f;
+    if (n0 + kGradChunk < n_end) {
+      g_stage.load(g, out, o0, n0 + kGradChunk, n_end, tid);
+      a_stage.load(a, in, i0, n0 + kGradChunk, n_end, tid);
     }
-    __syncthreads();
 #pragma unroll 8
     for (int nn = 0; nn < kGradChunk; ++nn) {
-      float gv[kGradPerThread], av[kGradPerThread];
-#pragma unroll
-      for (int q = 0; q < kGradPerThread; ++q) {
-        gv[q] = g_tile[nn][ty + kGradThreads * q];
-        av[q] = a_tile[nn][tx + kGradThreads * q];
-      }
+      const float4 g4 = *reinterpret_cast<const float4*>(&g_tile[nn][kGradPerThread * ty]);
+      const float4 a4 = *reinterpret_cast<const float4*>(&a_tile[nn][kGradPerThread * tx]);
+      const float gv[kGradPerThread] = {g4.x, g4.y, g4.z, g4.w};
+      const float av[kGradPerThread] = {a4.x, a4.y, a4.z, a4.w};
 #pragma unroll
       for (int q = 0; q < kGradPerThread; ++q) {
         acc_bias[q] += gv[q];
@@ -167,11 +208,11 @@ __global__ void __launch_bounds__(kGradThreads* kGradThreads)
   float* dst = partial + (std::size_t(replica) * slices + slice) * shape.stride;
 #pragma unroll
   for (int q = 0; q < kGradPerThread; ++q) {
-    const int o = o0 + ty + kGradThreads * q;
+    const int o = o0 + kGradPerThread * ty + q;
     if (o >= out) continue;
 #pragma unroll
     for (int k = 0; k < kGradPerThread; ++k) {
-      const int i = i0 + tx + kGradThreads * k;
+      const int i = i0 + kGradPerThread * tx + k;
       if (i < in) dst[shape.weight_offset[l] + std::size_t(o) * in + i] = acc[q][k];
     }
     if (i0 == 0 && tx == 0) dst[shape.bias_offset[l] + o] = acc_bias[q];
@@ -193,6 +234,7 @@ __global__ void weight_grad_reduce_kernel(MlpShape shape, int slices,
   float sum = 0.0f;
   if (real) {
     const float* p = partial + std::size_t(replica) * slices * shape.stride + j;
+#pragma unroll 4
     for (int s = 0; s < slices; ++s) sum += p[std::size_t(s) * shape.stride];
   }
   grad[std::size_t(replica) * shape.stride + j] = sum;
@@ -203,9 +245,12 @@ __global__ void weight_grad_reduce_kernel(MlpShape shape, int slices,
 void configure_mlp_backward() {
   MlpShape widest;
   widest.max_width = kMaxFusedWidth;
-  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_backward_data_kernel,
+  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_backward_data_kernel<16>,
                                           cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                          int(mlp_shared_bytes(widest))));
+                                          int(mlp_shared_bytes(widest, 16))));
+  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_backward_data_kernel<32>,
+                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                          int(mlp_shared_bytes(widest, 32))));
 }
 
 std::size_t mlp_backward_workspace_floats(const MlpShape& shape, int replicas, int rows) {
@@ -222,9 +267,17 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
   float* partial = workspace + std::size_t(replicas) * rows * shape.hidden_total;
 
   if (layers > 1 || grad_input != nullptr) {
-    const dim3 grid((rows + kTileRows - 1) / kTileRows, replicas);
-    mlp_backward_data_kernel<<<grid, dim3(kThreadsX, kThreadsY), mlp_shared_bytes(shape), stream>>>(
-        shape, rows, params, hidden, grad_output, delta, grad_input);
+    const int tile_rows = mlp_tile_rows(replicas, rows);
+    const dim3 grid((rows + tile_rows - 1) / tile_rows, replicas);
+    const dim3 block(kThreadsX, kThreadsY);
+    const std::size_t bytes = mlp_shared_bytes(shape, tile_rows);
+    if (tile_rows == 16) {
+      mlp_backward_data_kernel<16><<<grid, block, bytes, stream>>>(shape, rows, params, hidden,
+                                                                   grad_output, delta, grad_input);
+    } else {
+      mlp_backward_data_kernel<32><<<grid, block, bytes, stream>>>(shape, rows, params, hidden,
+                                                                   grad_output, delta, grad_input);
+    }
     GLADIUS_CUDA_CHECK_LAUNCH();
   }
 

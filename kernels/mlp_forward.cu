@@ -2,49 +2,61 @@
 //
 //   a_0 = x,  z_l = a_{l-1} W_l^T + b_l,  a_l = relu(z_l) (hidden layers),  y = z_L
 //
-// Grid (row tiles, replicas): block (t, r) runs rows [kTileRows t, kTileRows (t + 1)) of
-// replica r through all layers. The tile's activations ping-pong between two shared buffers
-// (kTileRows x max_width floats each) and never leave the chip except as the hidden cache backward
-// needs; each layer's weights are staged through shared memory in chunks of 32 inputs.
+// Grid (row tiles, replicas): block (t, r) runs rows [kRows t, kRows (t + 1)) of replica r
+// through all layers, kRows = mlp_tile_rows(replicas, rows). The tile's activations ping-pong
+// between two shared buffers (kRows x max_width floats each) and never leave the chip except as
+// the hidden cache backward needs; the weights stream through shared memory in chunks of 32
+// inputs, several chunks ahead of the multiply (kernels/weight_chunk_pipeline.cuh).
 #include <algorithm>
 
 #include "kernels/cuda_check.hpp"
 #include "kernels/kernels.hpp"
 #include "kernels/tile_matmul.cuh"
+#include "kernels/weight_chunk_pipeline.cuh"
 
 namespace gladius::kernels {
 namespace {
 
+template <int kRows>
 __global__ void __launch_bounds__(kTileThreads)
     mlp_forward_kernel(MlpShape shape, int rows, const float* __restrict__ params,
                        const float* __restrict__ input, std::size_t input_replica_stride,
                        float* __restrict__ hidden, float* __restrict__ output) {
-  extern __shared__ float shared[];
-  const int act_stride = shape.max_width;
-  float* act = shared;                                // this layer's input tile
-  float* act_next = shared + kTileRows * act_stride;  // its output (the next layer's input)
-  float* w_tile = shared + 2 * kTileRows * act_stride;
+  constexpr int kRpt = kRowsPerThread<kRows>;
+  extern __shared__ float4 shared4[];
+  float* shared = reinterpret_cast<float*>(shared4);
+  const int act_stride = activation_stride(shape.max_width);
+  float* act = shared;                            // this layer's input tile
+  float* act_next = shared + kRows * act_stride;  // its output (the next layer's input)
+  float* w_ring = shared + 2 * kRows * act_stride;
 
   const int replica = blockIdx.y;
-  const int row0 = blockIdx.x * kTileRows;
-  const int valid = min(kTileRows, rows - row0);
+  const int row0 = blockIdx.x * kRows;
+  const int valid = min(kRows, rows - row0);
   const int tx = threadIdx.x, ty = threadIdx.y;
   const int tid = ty * kThreadsX + tx;
   const float* p = params + replica * shape.stride;
+  WeightChunkPipeline<false> weights(shape, p, 0, shape.num_layers - 1, w_ring, shape.max_width);
+  weights.start();
 
   // Rows past the batch are zero: they flow through harmlessly and are never written out.
-  const int in0 = shape.in[0];
+  // So are the columns up to the next multiple of 4 (tile_matmul reads float4s).
+  const int in0 = shape.in[0], in0_padded = activation_stride(in0);
   const float* x = input + replica * input_replica_stride + std::size_t(row0) * in0;
-  for (int e = tid; e < kTileRows * in0; e += kTileThreads) {
-    const int n = e / in0;
-    act[n * act_stride + (e - n * in0)] = n < valid ? x[e] : 0.0f;
+  for (int e = tid; e < kRows * in0_padded; e += kTileThreads) {
+    const int n = e / in0_padded, k = e - n * in0_padded;
+    act[n * act_stride + k] = n < valid && k < in0 ? x[n * in0 + k] : 0.0f;
   }
 
   for (int l = 0; l < shape.num_layers; ++l) {
-    const int in = shape.in[l], out = shape.out[l];
+    const int in = shape.in[l], out = shape.out[l], out_padded = activation_stride(out);
     const bool last = l == shape.num_layers - 1;
-    float acc[kRowsPerThread][kColsPerThread] = {};
-    tile_matmul<false>(act, act_stride, in, out, p + shape.weight_offset[l], w_tile, acc);
+    float acc[kRpt][kColsPerThread] = {};
+    for (int k0 = 0; k0 < in; k0 += kChunk) {
+      weights.wait();  // also a barrier: act is written
+      chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, in - k0), out, weights.chunk(), acc);
+      weights.release();
+    }
 
     float* dst = last ? output + (std::size_t(replica) * rows + row0) * out
                       : hidden + std::size_t(replica) * rows * shape.hidden_total +
@@ -53,15 +65,16 @@ __global__ void __launch_bounds__(kTileThreads)
 #pragma unroll
     for (int j = 0; j < kColsPerThread; ++j) {
       const int c = tx + kThreadsX * j;
-      if (c >= out) continue;
-      const float b = bias[c];
+      if (c >= out_padded) continue;
+      const bool real = c < out;
+      const float b = real ? bias[c] : 0.0f;
 #pragma unroll
-      for (int i = 0; i < kRowsPerThread; ++i) {
+      for (int i = 0; i < kRpt; ++i) {
         const int n = ty + kThreadsY * i;
-        float v = acc[i][j] + b;
+        float v = real ? acc[i][j] + b : 0.0f;
         if (!last) v = fmaxf(v, 0.0f);
         act_next[n * act_stride + c] = v;  // the other buffer: read by no one this layer
-        if (n < valid) dst[n * out + c] = v;
+        if (real && n < valid) dst[n * out + c] = v;
       }
     }
     float* const consumed = act;
@@ -72,26 +85,41 @@ __global__ void __launch_bounds__(kTileThreads)
 
 }  // namespace
 
-std::size_t mlp_shared_bytes(const MlpShape& shape) {
-  return sizeof(float) *
-         (std::size_t(2) * kTileRows * shape.max_width + weight_tile_floats(shape.max_width));
+int mlp_tile_rows(int replicas, int rows) {
+  return static_cast<long long>(replicas) * ((rows + 31) / 32) >= 2 * multiprocessor_count() ? 32
+                                                                                             : 16;
+}
+
+std::size_t mlp_shared_bytes(const MlpShape& shape, int tile_rows) {
+  return sizeof(float) * (std::size_t(2) * tile_rows * activation_stride(shape.max_width) +
+                          weight_ring_floats(shape.max_width));
 }
 
 void configure_mlp_forward() {
   MlpShape widest;
   widest.max_width = kMaxFusedWidth;
-  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_forward_kernel,
+  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_forward_kernel<16>,
                                           cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                          int(mlp_shared_bytes(widest))));
+                                          int(mlp_shared_bytes(widest, 16))));
+  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_forward_kernel<32>,
+                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                          int(mlp_shared_bytes(widest, 32))));
 }
 
 void mlp_forward(const MlpShape& shape, int replicas, int rows, const float* params,
                  const float* input, std::size_t input_replica_stride, float* hidden, float* output,
                  cudaStream_t stream) {
-  const dim3 grid((rows + kTileRows - 1) / kTileRows, replicas);
+  const int tile_rows = mlp_tile_rows(replicas, rows);
+  const dim3 grid((rows + tile_rows - 1) / tile_rows, replicas);
   const dim3 block(kThreadsX, kThreadsY);
-  mlp_forward_kernel<<<grid, block, mlp_shared_bytes(shape), stream>>>(
-      shape, rows, params, input, input_replica_stride, hidden, output);
+  const std::size_t bytes = mlp_shared_bytes(shape, tile_rows);
+  if (tile_rows == 16) {
+    mlp_forward_kernel<16><<<grid, block, bytes, stream>>>(shape, rows, params, input,
+                                                           input_replica_stride, hidden, output);
+  } else {
+    mlp_forward_kernel<32><<<grid, block, bytes, stream>>>(shape, rows, params, input,
+                                                           input_replica_stride, hidden, output);
+  }
   GLADIUS_CUDA_CHECK_LAUNCH();
 }
 

@@ -1,7 +1,8 @@
-// Sample-and-gather: per replica r and batch row n,
-//   i = sample_index(seeds[r], *iteration, stream, n, size)   (Philox, gladius/philox.hpp)
-//   obs_pair[r][n] = obs[i],  obs_pair[r][B + n] = next_obs[i],  action/reward/mask[r][n] = .[i]
-// Grid (row chunks of 256, replicas). Each thread draws one index into shared memory; the
+// Sample-and-gather: per replica r, relative stream j < S and batch row n,
+//   i = sample_index(seeds[r], *iteration, stream + j, n, size)   (Philox, gladius/philox.hpp)
+//   obs_pair[r][j B + n] = obs[i],  obs_pair[r][(S + (j + 1) % S) B + n] = next_obs[i],
+//   action/reward/mask[j][r][n] = .[i]                          (the layout of SampleArgs)
+// Grid (row chunks of 256, replicas, streams). Each thread draws one index into shared memory; the
 // block then copies the observation rows cooperatively (consecutive threads, consecutive
 // floats). *iteration is read on the device, so a graph replay draws a fresh batch.
 #include "gladius/philox.hpp"
@@ -16,15 +17,16 @@ inline constexpr int kSampleThreads = 256;
 __global__ void __launch_bounds__(kSampleThreads)
     sample_transitions_kernel(DatasetView data, SampleArgs args) {
   __shared__ std::uint32_t index[kSampleThreads];
-  const int r = blockIdx.y;
+  const int r = blockIdx.y, j = blockIdx.z;
+  const int streams = args.streams;
   const int row0 = blockIdx.x * kSampleThreads;
   const int rows = min(kSampleThreads, args.batch - row0);
   const std::int64_t iteration = *args.iteration;
-  const std::size_t out_row = std::size_t(r) * args.batch + row0;
+  const std::size_t out_row = (std::size_t(j) * args.replicas + r) * args.batch + row0;
 
   if (int(threadIdx.x) < rows) {
     const std::uint32_t n = row0 + threadIdx.x;
-    const std::uint32_t i = sample_index(args.seeds[r], iteration, args.stream, n,
+    const std::uint32_t i = sample_index(args.seeds[r], iteration, args.stream + j, n,
                                          static_cast<std::uint32_t>(data.size));
     index[threadIdx.x] = i;
     args.action[out_row + threadIdx.x] = data.action[i];
@@ -34,20 +36,26 @@ __global__ void __launch_bounds__(kSampleThreads)
   __syncthreads();
 
   const int d = data.obs_dim;
-  float* s = args.obs_pair + (std::size_t(r) * 2 * args.batch + row0) * d;
-  float* s_next = s + std::size_t(args.batch) * d;
+  const std::size_t pair = std::size_t(r) * 2 * streams * args.batch;
+  float* __restrict__ s = args.obs_pair + (pair + std::size_t(j) * args.batch + row0) * d;
+  float* __restrict__ s_next =
+      args.obs_pair + (pair + std::size_t(streams + (j + 1) % streams) * args.batch + row0) * d;
+  const float* __restrict__ obs = data.obs;
+  const float* __restrict__ next_obs = data.next_obs;
+  // Unrolled so that several rows' loads are in flight at once (they are independent).
+#pragma unroll 8
   for (int e = threadIdx.x; e < rows * d; e += kSampleThreads) {
     const int n = e / d, k = e - n * d;
     const std::size_t src = std::size_t(index[n]) * d + k;
-    s[e] = data.obs[src];
-    s_next[e] = data.next_obs[src];
+    s[e] = obs[src];
+    s_next[e] = next_obs[src];
   }
 }
 
 }  // namespace
 
 void sample_transitions(const DatasetView& data, const SampleArgs& args, cudaStream_t stream) {
-  const dim3 grid((args.batch + kSampleThreads - 1) / kSampleThreads, args.replicas);
+  const dim3 grid((args.batch + kSampleThreads - 1) / kSampleThreads, args.replicas, args.streams);
   sample_transitions_kernel<<<grid, kSampleThreads, 0, stream>>>(data, args);
   GLADIUS_CUDA_CHECK_LAUNCH();
 }

@@ -4,9 +4,9 @@
 //   descent: L = mean_n [ (r + g m V(s') - Q(s)[a])^2 - g^2 (m V(s') - xi(s)[a])^2 ]
 //   ascent:  D = mean_n (m V(s') - xi(s)[a])^2
 //
-// One block per replica: its threads stride over the batch rows, then a CUB block reduction
-// sums the per-thread partials. The order of every sum depends only on the batch size, so the
-// metrics are bit-reproducible and independent of the number of replicas.
+// One block of 1024 threads per replica: its threads stride over the batch rows, then a CUB
+// block reduction sums the per-thread partials. The order of every sum depends only on the batch
+// size, so the metrics are bit-reproducible and independent of the number of replicas.
 #include <cub/block/block_reduce.cuh>
 
 #include "gladius/soft_bellman.hpp"
@@ -16,7 +16,7 @@
 namespace gladius::kernels {
 namespace {
 
-inline constexpr int kLossThreads = 256;
+inline constexpr int kLossThreads = 1024;  // one row per thread at the paper's batch
 
 struct LossPair {
   float loss;
@@ -73,7 +73,9 @@ __global__ void __launch_bounds__(kLossThreads) soft_bellman_ascent_kernel(Ascen
   const int r = blockIdx.x;
   const int batch = args.batch, actions = args.actions;
   const std::size_t block = std::size_t(batch) * actions;
-  const float* q_next = args.q_next + std::size_t(r) * block;
+  const std::size_t q_next_stride =
+      args.q_next_replica_stride != 0 ? args.q_next_replica_stride : block;
+  const float* q_next = args.q_next + std::size_t(r) * q_next_stride;
   const float* xi = args.xi + std::size_t(r) * block;
   float* grad_xi = args.grad_xi + std::size_t(r) * block;
   const std::int32_t* action = args.action + std::size_t(r) * batch;

@@ -1,69 +1,68 @@
-// The register-tiled product at the heart of the fused MLP kernels: a batch tile of
-// kTileRows rows (in shared memory) times one layer's weights (staged through shared memory in
-// chunks of kChunk along the reduction dimension).
+// The register-tiled product at the heart of the fused MLP kernels: a batch tile of kRows rows
+// (in shared memory) times one chunk of kChunk reduction entries of a layer's weights (staged in
+// shared memory by kernels/weight_chunk_pipeline.cuh).
 #pragma once
 
 #include "kernels/mlp_shape.hpp"
 
 namespace gladius::kernels {
 
-inline constexpr int kTileRows = 32;  // batch rows per block
 inline constexpr int kChunk = 32;     // reduction-dimension chunk staged per __syncthreads
 inline constexpr int kThreadsX = 32;  // threads over output columns (one warp)
 inline constexpr int kThreadsY = 8;   // warps over rows
 inline constexpr int kTileThreads = kThreadsX * kThreadsY;
-inline constexpr int kRowsPerThread = kTileRows / kThreadsY;       // 4
 inline constexpr int kColsPerThread = kMaxFusedWidth / kThreadsX;  // 8
-inline constexpr int kWeightTileStride = kChunk + 1;               // +1: conflict-free column reads
+// A weight-tile row holds kChunk reduction entries of one output column, padded so that rows
+// start 16 bytes apart and a quarter-warp's float4 reads of 8 consecutive rows hit distinct banks.
+inline constexpr int kWeightTileStride = kChunk + 4;
+
+// Batch rows per block of the fused MLP kernels: 32 when there are enough rows to fill the
+// card, 16 otherwise. Every row is computed the same way in either case (the same products in
+// the same order), so the choice never changes a result bit.
+template <int kRows>
+inline constexpr int kRowsPerThread = kRows / kThreadsY;
+
+// Activation tiles have a row stride that is a multiple of 4 floats (float4 reads).
+__host__ __device__ inline int activation_stride(int max_width) {
+  return (max_width + 3) / 4 * 4;
+}
 
 // Shared floats of a weight chunk for up to `width` columns (rounded up to a warp).
 __host__ __device__ inline int weight_tile_floats(int width) {
   return ((width + kThreadsX - 1) / kThreadsX) * kThreadsX * kWeightTileStride;
 }
 
-// acc[i][j] += sum_{k < depth} x[n][k] * B(c, k), with n = ty + kThreadsY i, c = tx + 32 j:
-//   kTransposed = false: B(c, k) = w[c * depth + k]  (W is cols x depth: the forward X W^T)
-//   kTransposed = true:  B(c, k) = w[k * cols + c]   (W is depth x cols: the backward G W)
-// x is the tile in shared memory (row stride x_stride). Thread (tx, ty) owns rows
-// ty + 8 i and columns tx + 32 j: a warp reads one x value (broadcast) and 32 consecutive
-// weight-tile entries (stride kChunk + 1 words apart, so distinct banks). Accumulators of
-// columns >= cols are left unspecified. Starts with a barrier, so x may have been written by
-// other threads just before the call.
-template <bool kTransposed>
-__device__ __forceinline__ void tile_matmul(const float* x, int x_stride, int depth, int cols,
-                                            const float* __restrict__ w, float* w_tile,
-                                            float (&acc)[kRowsPerThread][kColsPerThread]) {
+// acc[i][j] += sum_{kk < kn} x[n][k0 + kk] * tile[c * kWeightTileStride + kk] for one staged
+// chunk (kernels/weight_chunk_pipeline.cuh), with n = ty + kThreadsY i and c = tx + 32 j, in the
+// order kk = 0, 1, ..., so that over the chunks of a layer every output sums k = 0 .. depth - 1
+// in order. x is the tile in shared memory: row stride x_stride (a multiple of 4), 16-byte
+// aligned, and its columns [depth, depth rounded up to 4) must be zero (they meet zero
+// weights). A warp reads one float4 of x (broadcast) and 32 float4s of the tile per 4 steps.
+// Accumulators of columns >= cols are left unspecified.
+template <int kRows>
+__device__ __forceinline__ void chunk_matmul(const float* x, int x_stride, int k0, int kn, int cols,
+                                             const float* tile,
+                                             float (&acc)[kRowsPerThread<kRows>][kColsPerThread]) {
+  constexpr int kRpt = kRowsPerThread<kRows>;
   const int tx = threadIdx.x, ty = threadIdx.y;
-  const int tid = ty * kThreadsX + tx;
   const int col_groups = (cols + kThreadsX - 1) / kThreadsX;
-  for (int k0 = 0; k0 < depth; k0 += kChunk) {
-    const int kn = min(kChunk, depth - k0);
-    __syncthreads();  // x is written, the previous chunk is consumed
-    for (int e = tid; e < cols * kChunk; e += kTileThreads) {
-      int c, kk;
-      if constexpr (kTransposed) {
-        kk = e / cols;  // consecutive threads: consecutive c, coalesced rows of W
-        c = e - kk * cols;
-      } else {
-        c = e / kChunk;  // consecutive threads: consecutive k within a row of W
-        kk = e - c * kChunk;
-      }
-      float value = 0.0f;
-      if (kk < kn) value = kTransposed ? w[(k0 + kk) * cols + c] : w[c * depth + k0 + kk];
-      w_tile[c * kWeightTileStride + kk] = value;
-    }
-    __syncthreads();
-#pragma unroll 4
-    for (int kk = 0; kk < kn; ++kk) {
-      float xv[kRowsPerThread];
+  const int kn4 = (kn + 3) / 4 * 4;
+  for (int kk = 0; kk < kn4; kk += 4) {
+    float4 xv[kRpt];
 #pragma unroll
-      for (int i = 0; i < kRowsPerThread; ++i) xv[i] = x[(ty + kThreadsY * i) * x_stride + k0 + kk];
+    for (int i = 0; i < kRpt; ++i)
+      xv[i] = *reinterpret_cast<const float4*>(x + (ty + kThreadsY * i) * x_stride + k0 + kk);
 #pragma unroll
-      for (int j = 0; j < kColsPerThread; ++j) {
-        if (j < col_groups) {
-          const float wv = w_tile[(tx + kThreadsX * j) * kWeightTileStride + kk];
+    for (int j = 0; j < kColsPerThread; ++j) {
+      if (j < col_groups) {
+        const float4 wv =
+            *reinterpret_cast<const float4*>(tile + (tx + kThreadsX * j) * kWeightTileStride + kk);
 #pragma unroll
-          for (int i = 0; i < kRowsPerThread; ++i) acc[i][j] = fmaf(xv[i], wv, acc[i][j]);
+        for (int i = 0; i < kRpt; ++i) {
+          acc[i][j] = fmaf(xv[i].x, wv.x, acc[i][j]);
+          acc[i][j] = fmaf(xv[i].y, wv.y, acc[i][j]);
+          acc[i][j] = fmaf(xv[i].z, wv.z, acc[i][j]);
+          acc[i][j] = fmaf(xv[i].w, wv.w, acc[i][j]);
         }
       }
     }

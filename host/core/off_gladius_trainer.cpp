@@ -3,6 +3,9 @@
 //                   backward; Adam on xi
 //   once:           sample B1; Q forward on [s; s']; xi forward on s (frozen); L and dL/dQ;
 //                   Q backward over [s; s'] (full residual gradient); Adam on Q
+// Q does not change during the xi steps, so the iteration draws all xi_steps + 1 batches (Philox
+// streams 0 .. xi_steps) in one launch and runs Q on the s' rows of every xi-step batch in one
+// forward, before the first xi step: the same numbers as step-by-step, in far fewer launches.
 // Everything stays on the backend; the iteration counter lives there too, so the CUDA backend
 // replays the captured iteration without host work.
 #include <algorithm>
@@ -30,9 +33,10 @@ struct OffGladiusTrainer::Buffers {
   DeviceArray<float> lambda;
   DeviceArray<std::uint64_t> sampler_seeds;
   DeviceArray<std::int64_t> counters;
-  // One batch and its activations.
+  // The iteration's xi_steps + 1 batches (SampleArgs layout) and their activations.
   DeviceArray<float> obs_pair, batch_reward, batch_mask;
   DeviceArray<std::int32_t> batch_action;
+  DeviceArray<float> q_next_hidden, q_next;  // Q on the s' rows of every xi-step batch
   DeviceArray<float> q_hidden, q_out, grad_q;
   DeviceArray<float> xi_hidden, xi_out, grad_xi;
   DeviceArray<float> metrics;
@@ -91,10 +95,16 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   upload(backend_, b.sampler_seeds, seeds);
   b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
 
-  b.obs_pair = backend_.allocate_array<float>(R * 2 * B * d);
-  b.batch_reward = backend_.allocate_array<float>(R * B);
-  b.batch_mask = backend_.allocate_array<float>(R * B);
-  b.batch_action = backend_.allocate_array<std::int32_t>(R * B);
+  const std::size_t S = batches_per_iteration(), K = S - 1;
+  b.obs_pair = backend_.allocate_array<float>(R * 2 * S * B * d);
+  b.batch_reward = backend_.allocate_array<float>(S * R * B);
+  b.batch_mask = backend_.allocate_array<float>(S * R * B);
+  b.batch_action = backend_.allocate_array<std::int32_t>(S * R * B);
+  if (K > 0) {
+    b.q_next_hidden = backend_.allocate_array<float>(
+        std::max<std::size_t>(1, R * K * B * q_layout_.hidden_total()));
+    b.q_next = backend_.allocate_array<float>(R * K * B * A);
+  }
   b.q_hidden = backend_.allocate_array<float>(R * 2 * B * q_layout_.hidden_total());
   b.q_out = backend_.allocate_array<float>(R * 2 * B * A);
   b.grad_q = backend_.allocate_array<float>(R * 2 * B * A);
@@ -107,34 +117,60 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
 
 OffGladiusTrainer::~OffGladiusTrainer() = default;
 
+int OffGladiusTrainer::batches_per_iteration() const {
+  return config_.xi_steps + 1;
+}
+
+std::size_t OffGladiusTrainer::pair_stride() const {
+  return static_cast<std::size_t>(2) * batches_per_iteration() * config_.batch *
+         q_layout_.spec().input_dim;
+}
+
+void OffGladiusTrainer::sample_batches() {
+  Buffers& b = *buffers_;
+  SampleArgs sample{replicas(),
+                    config_.batch,
+                    b.sampler_seeds.data(),
+                    b.counters.data() + kIteration,
+                    0,
+                    b.obs_pair.data(),
+                    b.batch_action.data(),
+                    b.batch_reward.data(),
+                    b.batch_mask.data()};
+  sample.streams = batches_per_iteration();
+  backend_.sample_transitions(b.data.view, sample);
+  // Q is frozen during the xi steps: V(s') of all of them needs one forward, on the s' rows of
+  // streams 0 .. xi_steps - 1, which start at row (S + 1) B (SampleArgs layout).
+  const int K = config_.xi_steps, B = config_.batch;
+  if (K == 0) return;
+  const std::size_t first_next_row = static_cast<std::size_t>(batches_per_iteration() + 1) * B;
+  backend_.mlp_forward(q_layout_, replicas(), K * B, b.q_params.data(),
+                       b.obs_pair.data() + first_next_row * q_layout_.spec().input_dim,
+                       pair_stride(), b.q_next_hidden.data(), b.q_next.data());
+}
+
 void OffGladiusTrainer::ascent_step(int k) {
   Buffers& b = *buffers_;
   const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
-  const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
-  backend_.sample_transitions(
-      b.data.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
-                              static_cast<std::uint32_t>(k), b.obs_pair.data(),
-                              b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
-  // Q is frozen here: V(s') needs only a forward.
-  backend_.mlp_forward(q_layout_, R, B, b.q_params.data(),
-                       b.obs_pair.data() + static_cast<std::size_t>(B) * d, pair_stride,
-                       b.q_hidden.data(), b.q_out.data());
-  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), b.obs_pair.data(), pair_stride,
-                       b.xi_hidden.data(), b.xi_out.data());
+  const std::size_t rows = static_cast<std::size_t>(B), batch_block = rows * R;
+  const float* s = b.obs_pair.data() + k * rows * d;
+  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), s, pair_stride(), b.xi_hidden.data(),
+                       b.xi_out.data());
   AscentArgs ascent;
   ascent.replicas = R;
   ascent.batch = B;
   ascent.actions = num_actions_;
   ascent.lambda = b.lambda.data();
-  ascent.q_next = b.q_out.data();
+  ascent.q_next = b.q_next.data() + k * rows * num_actions_;
+  ascent.q_next_replica_stride = static_cast<std::size_t>(config_.xi_steps) * rows * num_actions_;
   ascent.xi = b.xi_out.data();
-  ascent.action = b.batch_action.data();
-  ascent.mask = b.batch_mask.data();
+  ascent.action = b.batch_action.data() + k * batch_block;
+  ascent.mask = b.batch_mask.data() + k * batch_block;
   ascent.grad_xi = b.grad_xi.data();
   ascent.metrics = b.metrics.data();
   backend_.soft_bellman_ascent(ascent);
-  backend_.mlp_backward(xi_layout_, R, B, b.xi_params.data(), b.obs_pair.data(), pair_stride,
-                        b.xi_hidden.data(), b.grad_xi.data(), b.xi_grads.data(), nullptr);
+  backend_.mlp_backward(xi_layout_, R, B, b.xi_params.data(), s, pair_stride(), b.xi_hidden.data(),
+                        b.grad_xi.data(), b.xi_grads.data(), nullptr);
   backend_.adam_step(AdamArgs{R, xi_layout_.stride(), b.xi_params.data(), b.xi_grads.data(),
                               b.xi_m.data(), b.xi_v.data(), b.xi_step_size.data(), config_.adam,
                               b.counters.data() + kXiStep, b.counters.data() + kIteration});
@@ -143,15 +179,14 @@ void OffGladiusTrainer::ascent_step(int k) {
 void OffGladiusTrainer::descent_step() {
   Buffers& b = *buffers_;
   const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
-  const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
-  backend_.sample_transitions(
-      b.data.view, SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration,
-                              static_cast<std::uint32_t>(config_.xi_steps), b.obs_pair.data(),
-                              b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
-  backend_.mlp_forward(q_layout_, R, 2 * B, b.q_params.data(), b.obs_pair.data(), pair_stride,
+  const int K = config_.xi_steps;
+  const std::size_t rows = static_cast<std::size_t>(B), batch_block = rows * R;
+  // The last stream's [s; s'] rows are contiguous (SampleArgs layout).
+  const float* pair = b.obs_pair.data() + K * rows * d;
+  backend_.mlp_forward(q_layout_, R, 2 * B, b.q_params.data(), pair, pair_stride(),
                        b.q_hidden.data(), b.q_out.data());
   // xi is frozen here.
-  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), b.obs_pair.data(), pair_stride,
+  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), pair, pair_stride(),
                        b.xi_hidden.data(), b.xi_out.data());
   DescentArgs descent;
   descent.replicas = R;
@@ -161,13 +196,13 @@ void OffGladiusTrainer::descent_step() {
   descent.lambda = b.lambda.data();
   descent.q = b.q_out.data();
   descent.xi = b.xi_out.data();
-  descent.action = b.batch_action.data();
-  descent.reward = b.batch_reward.data();
-  descent.mask = b.batch_mask.data();
+  descent.action = b.batch_action.data() + K * batch_block;
+  descent.reward = b.batch_reward.data() + K * batch_block;
+  descent.mask = b.batch_mask.data() + K * batch_block;
   descent.grad_q = b.grad_q.data();
   descent.metrics = b.metrics.data();
   backend_.soft_bellman_descent(descent);
-  backend_.mlp_backward(q_layout_, R, 2 * B, b.q_params.data(), b.obs_pair.data(), pair_stride,
+  backend_.mlp_backward(q_layout_, R, 2 * B, b.q_params.data(), pair, pair_stride(),
                         b.q_hidden.data(), b.grad_q.data(), b.q_grads.data(), nullptr);
   backend_.adam_step(AdamArgs{R, q_layout_.stride(), b.q_params.data(), b.q_grads.data(),
                               b.q_m.data(), b.q_v.data(), b.q_step_size.data(), config_.adam,
@@ -175,6 +210,7 @@ void OffGladiusTrainer::descent_step() {
 }
 
 void OffGladiusTrainer::iteration_body() {
+  sample_batches();
   for (int k = 0; k < config_.xi_steps; ++k) ascent_step(k);
   descent_step();
   backend_.increment(buffers_->counters.data() + kIteration);

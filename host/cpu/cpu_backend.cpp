@@ -117,9 +117,13 @@ class CpuBackend final : public Backend {
             "soft_bellman_ascent needs replicas, batch > 0 and 1 <= actions <= 64");
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t width = static_cast<std::size_t>(a.actions);
+    const std::size_t q_next_stride =
+        a.q_next_replica_stride != 0 ? a.q_next_replica_stride : rows * width;
+    require(q_next_stride >= rows * width,
+            "soft_bellman_ascent needs q_next_replica_stride = 0 or >= batch * actions");
     for_replicas(a.replicas, [&](int r) {
       const float loss = cpu::ascent_batch<float>(
-          a.batch, a.actions, a.lambda[r], a.q_next + r * rows * width, a.xi + r * rows * width,
+          a.batch, a.actions, a.lambda[r], a.q_next + r * q_next_stride, a.xi + r * rows * width,
           a.action + r * rows, a.mask + r * rows, a.grad_xi + r * rows * width);
       float* m = a.metrics + r * kNumMetrics;
       m[kAscentLossSum] += loss;
@@ -199,23 +203,31 @@ class CpuBackend final : public Backend {
 
   void sample_transitions(const DatasetView& d, const SampleArgs& a) override {
     require(d.size > 0 && d.size <= 0xffffffffLL, "sample_transitions needs 0 < size < 2^32");
-    require(a.replicas > 0 && a.batch > 0 && a.seeds && a.iteration && a.obs_pair,
+    require(a.replicas > 0 && a.batch > 0 && a.streams > 0 && a.seeds && a.iteration &&
+                a.obs_pair && a.action && a.reward && a.mask,
             "sample_transitions got an empty or null argument");
     const std::size_t dim = static_cast<std::size_t>(d.obs_dim);
     const std::size_t batch = static_cast<std::size_t>(a.batch);
+    const std::size_t streams = static_cast<std::size_t>(a.streams);
+    const std::size_t replicas = static_cast<std::size_t>(a.replicas);
     const std::int64_t iteration = *a.iteration;
-    for (int r = 0; r < a.replicas; ++r) {
-      float* s = a.obs_pair + r * 2 * batch * dim;
-      float* s_next = s + batch * dim;
-      for (std::size_t i = 0; i < batch; ++i) {
-        const std::size_t j =
-            sample_index(a.seeds[r], iteration, a.stream, static_cast<std::uint32_t>(i),
-                         static_cast<std::uint32_t>(d.size));
-        std::memcpy(s + i * dim, d.obs + j * dim, dim * sizeof(float));
-        std::memcpy(s_next + i * dim, d.next_obs + j * dim, dim * sizeof(float));
-        a.action[r * batch + i] = d.action[j];
-        a.reward[r * batch + i] = d.reward[j];
-        a.mask[r * batch + i] = d.mask[j];
+    for (std::size_t r = 0; r < replicas; ++r) {
+      float* pair = a.obs_pair + r * 2 * streams * batch * dim;
+      for (std::size_t j = 0; j < streams; ++j) {
+        float* s = pair + j * batch * dim;
+        float* s_next = pair + (streams + (j + 1) % streams) * batch * dim;
+        const std::size_t meta = (j * replicas + r) * batch;
+        const auto stream = static_cast<std::uint32_t>(a.stream + j);
+        for (std::size_t i = 0; i < batch; ++i) {
+          const std::size_t k =
+              sample_index(a.seeds[r], iteration, stream, static_cast<std::uint32_t>(i),
+                           static_cast<std::uint32_t>(d.size));
+          std::memcpy(s + i * dim, d.obs + k * dim, dim * sizeof(float));
+          std::memcpy(s_next + i * dim, d.next_obs + k * dim, dim * sizeof(float));
+          a.action[meta + i] = d.action[k];
+          a.reward[meta + i] = d.reward[k];
+          a.mask[meta + i] = d.mask[k];
+        }
       }
     }
   }

@@ -109,6 +109,8 @@ CudaBackend::CudaBackend(int device) : device_(device) {
   kernels::configure_mlp_forward();
   kernels::configure_mlp_backward();
   GLADIUS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+  GLADIUS_CUDA_CHECK(cudaMalloc(reinterpret_cast<void**>(&adam_ticket_), sizeof(unsigned)));
+  GLADIUS_CUDA_CHECK(cudaMemset(adam_ticket_, 0, sizeof(unsigned)));
 }
 
 CudaBackend::~CudaBackend() {
@@ -116,6 +118,7 @@ CudaBackend::~CudaBackend() {
   cudaStreamSynchronize(stream_);
   for (auto& [key, exec] : graphs_) cudaGraphExecDestroy(exec);
   cudaFree(workspace_);
+  cudaFree(adam_ticket_);
   for (void* old : retired_workspaces_) cudaFree(old);
   cudaStreamDestroy(stream_);
 }
@@ -253,6 +256,11 @@ void CudaBackend::soft_bellman_ascent(const AscentArgs& args) {
   require_pointer(op, "mask", args.mask);
   require_pointer(op, "grad_xi", args.grad_xi);
   require_pointer(op, "metrics", args.metrics);
+  const std::size_t packed = std::size_t(args.batch) * std::size_t(args.actions);
+  if (args.q_next_replica_stride != 0 && args.q_next_replica_stride < packed)
+    bad_argument(op, "q_next_replica_stride must be 0 or at least batch * actions = " +
+                         std::to_string(packed) + " (got " +
+                         std::to_string(args.q_next_replica_stride) + ")");
   kernels::soft_bellman_ascent(args, stream_);
 }
 
@@ -302,14 +310,14 @@ void CudaBackend::adam_step(const AdamArgs& args) {
   require_pointer(op, "v", args.v);
   require_pointer(op, "step_size", args.step_size);
   require_pointer(op, "step", args.step);
-  kernels::adam_step(args, stream_);
-  kernels::increment_counter(args.step, stream_);
+  kernels::adam_step(args, adam_ticket_, stream_);
 }
 
 void CudaBackend::sample_transitions(const DatasetView& data, const SampleArgs& args) {
   constexpr const char* op = "sample_transitions";
   require_replicas(op, args.replicas);
   require_positive(op, "batch", args.batch);
+  require_positive(op, "streams", args.streams);
   require_positive(op, "data.size", data.size);
   if (data.size > std::int64_t(std::numeric_limits<std::uint32_t>::max()))
     bad_argument(op, "data.size must be < 2^32 (got " + std::to_string(data.size) + ")");

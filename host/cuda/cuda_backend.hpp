@@ -68,6 +68,7 @@ class CudaBackend final : public Backend {
   void* workspace_ = nullptr;
   std::size_t workspace_floats_ = 0;
   std::vector<void*> retired_workspaces_;
+  unsigned* adam_ticket_ = nullptr;  // kernels::adam_step's block ticket, zero between launches
   std::map<std::string, cudaGraphExec_t, std::less<>> graphs_;
 };
 

@@ -88,19 +88,26 @@ struct DatasetView {
   const float* mask = nullptr;  // 1 - terminated
 };
 
-// Draw `batch` indices per replica with Philox (gladius/philox.hpp: key = seeds[r], counter =
-// (row, stream, *iteration)) and gather the rows. obs_pair receives, per replica, the batch's
-// s rows followed by its s' rows (2 * batch x obs_dim), so one forward covers [s; s'].
+// Draw `batch` indices per replica and stream with Philox (gladius/philox.hpp: key = seeds[r],
+// counter = (row, stream, *iteration)) and gather the rows, for the `streams` consecutive
+// streams stream, stream + 1, ..., stream + streams - 1 (relative index j = 0 .. S - 1, S =
+// streams). obs_pair holds, per replica, 2 S B rows of obs_dim floats:
+//   rows [j B, (j + 1) B):                 the s rows of stream j,
+//   rows [(S + (j + 1) % S) B, ... + B):   its s' rows,
+// so the last stream's [s; s'] is contiguous (one forward covers both) and the s' rows of streams
+// 0 .. S - 2 follow it contiguously (one forward covers all of them). With S = 1 this is [s; s'].
+// action, reward and mask are stream-major: stream j of replica r at (j R + r) B.
 struct SampleArgs {
   int replicas = 0;
   int batch = 0;
   const std::uint64_t* seeds = nullptr;     // R
   const std::int64_t* iteration = nullptr;  // one counter
   std::uint32_t stream = 0;
-  float* obs_pair = nullptr;       // R x 2B x obs_dim
-  std::int32_t* action = nullptr;  // R x B
-  float* reward = nullptr;         // R x B
-  float* mask = nullptr;           // R x B
+  float* obs_pair = nullptr;       // R x 2 S B x obs_dim
+  std::int32_t* action = nullptr;  // S x R x B
+  float* reward = nullptr;         // S x R x B
+  float* mask = nullptr;           // S x R x B
+  int streams = 1;                 // S >= 1
 };
 
 // Descent loss-and-gradient (DESIGN.md section 1) for R x B transitions.
@@ -125,12 +132,14 @@ struct AscentArgs {
   int batch = 0;
   int actions = 0;
   const float* lambda = nullptr;         // R
-  const float* q_next = nullptr;         // R x B x A: Q(s')
+  const float* q_next = nullptr;         // R blocks of B x A: Q(s')
   const float* xi = nullptr;             // R x B x A: xi(s)
   const std::int32_t* action = nullptr;  // R x B
   const float* mask = nullptr;           // R x B
   float* grad_xi = nullptr;              // R x B x A, overwritten (already divided by B)
   float* metrics = nullptr;              // R x kNumMetrics, accumulated
+  // Floats from one replica's q_next block to the next; 0 means B x A (packed).
+  std::size_t q_next_replica_stride = 0;
 };
 
 // Discrete-CQL loss-and-gradient (gladius/cql.hpp) for R x B transitions. Metrics: descent

@@ -55,13 +55,17 @@ class OffGladiusTrainer {
   // Q(s, .) of one replica for `rows` observations (host arrays), computed on the backend.
   std::vector<float> evaluate_q(int replica, const std::vector<float>& obs, int rows) const;
 
-  // The parts of one iteration, public so tests can drive them step by step.
-  void ascent_step(int k);
-  void descent_step();
-
  private:
   struct Buffers;
+  // One iteration: sample_batches, xi_steps ascent steps, one descent step.
   void iteration_body();
+  // Draws the iteration's xi_steps + 1 batches and runs the frozen Q on the xi-step batches' s'.
+  void sample_batches();
+  void ascent_step(int k);
+  void descent_step();
+  int batches_per_iteration() const;
+  // Floats from one replica's block of sampled observations to the next.
+  std::size_t pair_stride() const;
 
   Backend& backend_;
   OffGladiusConfig config_;

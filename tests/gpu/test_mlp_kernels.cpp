@@ -155,9 +155,11 @@ TEST_P(CudaMlpTest, BackwardIsDeterministic) {
       << "grad_params must not depend on whether grad_input is requested";
 }
 
+// At least 8 replicas, so that a replica alone and among the others can take different tile
+// heights (kernels/kernels.hpp mlp_tile_rows) for the larger row counts: the bits must not change.
 TEST_P(CudaMlpTest, ReplicaIsIndependentOfItsNeighbours) {
-  const MlpCase& c = GetParam();
-  if (c.replicas == 1) GTEST_SKIP() << "one replica: nothing beside it";
+  MlpCase c = GetParam();
+  c.replicas = std::max(c.replicas, 8);
   SCOPED_TRACE("seed " + std::to_string(seed_));
   const MlpLayout layout(MlpSpec{c.input_dim, c.hidden, c.output_dim});
   std::mt19937_64 rng(seed_);

@@ -249,10 +249,11 @@ struct SampleResult {
 };
 
 SampleResult run_sample(Backend& backend, int replicas, int batch, std::uint32_t stream,
-                        std::int64_t iteration, const std::vector<std::uint64_t>& seeds,
-                        const std::vector<float>& obs, const std::vector<float>& next_obs,
-                        const std::vector<std::int32_t>& action, const std::vector<float>& reward,
-                        const std::vector<float>& mask, int obs_dim) {
+                        int streams, std::int64_t iteration,
+                        const std::vector<std::uint64_t>& seeds, const std::vector<float>& obs,
+                        const std::vector<float>& next_obs, const std::vector<std::int32_t>& action,
+                        const std::vector<float>& reward, const std::vector<float>& mask,
+                        int obs_dim) {
   auto d_obs = upload(backend, obs);
   auto d_next = upload(backend, next_obs);
   auto d_action = upload(backend, action);
@@ -260,7 +261,7 @@ SampleResult run_sample(Backend& backend, int replicas, int batch, std::uint32_t
   auto d_mask = upload(backend, mask);
   auto d_seeds = upload(backend, seeds);
   auto d_iteration = upload(backend, std::vector<std::int64_t>{iteration});
-  const std::size_t rb = std::size_t(replicas) * batch;
+  const std::size_t rb = std::size_t(streams) * replicas * batch;
   auto obs_pair = gpu_test::poisoned(backend, rb * 2 * obs_dim);
   auto out_reward = gpu_test::poisoned(backend, rb);
   auto out_mask = gpu_test::poisoned(backend, rb);
@@ -276,6 +277,7 @@ SampleResult run_sample(Backend& backend, int replicas, int batch, std::uint32_t
   SampleArgs args{replicas,       batch,           d_seeds.data(),    d_iteration.data(),
                   stream,         obs_pair.data(), out_action.data(), out_reward.data(),
                   out_mask.data()};
+  args.streams = streams;
   backend.sample_transitions(view, args);
   return {download(backend, obs_pair), download(backend, out_reward), download(backend, out_mask),
           download(backend, out_action)};
@@ -296,16 +298,19 @@ TEST_F(CudaStepKernels, SamplerMatchesCpuExactly) {
   }
   std::vector<std::uint64_t> seeds;
   for (int r = 0; r < R; ++r) seeds.push_back(rng());
-  for (const int batch : {1024, 1000, 1}) {
-    const std::int64_t iteration = std::int64_t(rng() % (1ull << 40));
-    const SampleResult gpu =
-        run_sample(*cuda_, R, batch, 3, iteration, seeds, obs, next_obs, action, reward, mask, d);
-    const SampleResult cpu =
-        run_sample(*cpu_, R, batch, 3, iteration, seeds, obs, next_obs, action, reward, mask, d);
-    EXPECT_TRUE(bit_equal(gpu.obs_pair, cpu.obs_pair)) << "batch " << batch;
-    EXPECT_TRUE(bit_equal(gpu.reward, cpu.reward));
-    EXPECT_TRUE(bit_equal(gpu.mask, cpu.mask));
-    EXPECT_EQ(gpu.action, cpu.action);
+  for (const int streams : {1, 3}) {
+    for (const int batch : {1024, 1000, 1}) {
+      SCOPED_TRACE("batch " + std::to_string(batch) + ", streams " + std::to_string(streams));
+      const std::int64_t iteration = std::int64_t(rng() % (1ull << 40));
+      const SampleResult gpu = run_sample(*cuda_, R, batch, 3, streams, iteration, seeds, obs,
+                                          next_obs, action, reward, mask, d);
+      const SampleResult cpu = run_sample(*cpu_, R, batch, 3, streams, iteration, seeds, obs,
+                                          next_obs, action, reward, mask, d);
+      EXPECT_TRUE(bit_equal(gpu.obs_pair, cpu.obs_pair));
+      EXPECT_TRUE(bit_equal(gpu.reward, cpu.reward));
+      EXPECT_TRUE(bit_equal(gpu.mask, cpu.mask));
+      EXPECT_EQ(gpu.action, cpu.action);
+    }
   }
 }
 

@@ -2,6 +2,8 @@
 // function of (seed, iteration, stream), repeat() runs its body.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <vector>
 
 #include "gladius/backend.hpp"
@@ -90,6 +92,58 @@ TEST(CpuBackend, SamplerIsDeterministicAndGathersWholeTransitions) {
       EXPECT_EQ(a[rep * kBatch + i], action[j]);
       EXPECT_EQ(r[rep * kBatch + i], reward[j]);
       EXPECT_EQ(m[rep * kBatch + i], mask[j]);
+    }
+  }
+}
+
+// Several streams in one call: each stream's rows are those of a one-stream call, placed as
+// SampleArgs documents (the last stream's [s; s'] contiguous, the other streams' s' after it).
+TEST(CpuBackend, SamplingSeveralStreamsPlacesEachStreamsBatch) {
+  auto backend = make_cpu_backend(1);
+  constexpr int kSize = 97, kDim = 3, kBatch = 5, kReplicas = 2, kStreams = 3;
+  std::vector<float> obs(kSize * kDim), next(kSize * kDim), reward(kSize), mask(kSize);
+  std::vector<std::int32_t> action(kSize);
+  for (int i = 0; i < kSize; ++i) {
+    for (int k = 0; k < kDim; ++k) {
+      obs[i * kDim + k] = static_cast<float>(i * 10 + k);
+      next[i * kDim + k] = static_cast<float>(-i * 10 - k);
+    }
+    reward[i] = 0.25f * static_cast<float>(i);
+    mask[i] = static_cast<float>(i % 2);
+    action[i] = i % 3;
+  }
+  const DatasetView view{kSize,         kDim,          obs.data(), next.data(),
+                         action.data(), reward.data(), mask.data()};
+  const std::uint64_t seeds[kReplicas] = {11, 12};
+  const std::int64_t iteration = 9;
+  const std::size_t block = std::size_t(kBatch) * kDim;
+  std::vector<float> pair(kReplicas * 2 * kStreams * block), r(kStreams * kReplicas * kBatch),
+      m(r.size());
+  std::vector<std::int32_t> a(r.size());
+  SampleArgs all{kReplicas,   kBatch,   seeds,    &iteration, 2,
+                 pair.data(), a.data(), r.data(), m.data()};
+  all.streams = kStreams;
+  backend->sample_transitions(view, all);
+  for (int j = 0; j < kStreams; ++j) {
+    std::vector<float> one_pair(kReplicas * 2 * block), one_r(kReplicas * kBatch),
+        one_m(one_r.size());
+    std::vector<std::int32_t> one_a(one_r.size());
+    backend->sample_transitions(
+        view, SampleArgs{kReplicas, kBatch, seeds, &iteration, static_cast<std::uint32_t>(2 + j),
+                         one_pair.data(), one_a.data(), one_r.data(), one_m.data()});
+    for (int rep = 0; rep < kReplicas; ++rep) {
+      const float* base = pair.data() + rep * 2 * kStreams * block;
+      const float* one = one_pair.data() + rep * 2 * block;
+      const std::size_t next_slot = kStreams + (j + 1) % kStreams;
+      EXPECT_TRUE(std::equal(one, one + block, base + j * block)) << "s of stream " << j;
+      EXPECT_TRUE(std::equal(one + block, one + 2 * block, base + next_slot * block))
+          << "s' of stream " << j;
+      const std::size_t meta = (std::size_t(j) * kReplicas + rep) * kBatch;
+      for (int i = 0; i < kBatch; ++i) {
+        EXPECT_EQ(a[meta + i], one_a[rep * kBatch + i]);
+        EXPECT_EQ(r[meta + i], one_r[rep * kBatch + i]);
+        EXPECT_EQ(m[meta + i], one_m[rep * kBatch + i]);
+      }
     }
   }
 }
