@@ -1,8 +1,8 @@
 // Per-kernel device times of the CUDA backend for the LunarLander config (obs 8, 4 actions,
-// hidden 128-128, batch 1024) at R = 1, 5, 27, 135 replicas, and whole Off-GLADIUS iterations
-// (xi_steps 10). Each op is replayed from a CUDA graph (Backend::repeat, as in training) and
-// timed with CUDA events on the backend's stream; the time column is per op (per iteration
-// for BM_OffGladiusIteration).
+// hidden 128-128, batch 1024) at R = 1, 5, 27, 135 replicas, and whole iterations of
+// Off-GLADIUS, CQL and OptiDICE in the paper configs of the three environments. Each op is
+// replayed from a CUDA graph (Backend::repeat, as in training) and timed with CUDA events on
+// the backend's stream; the time column is per op (per iteration for the *Iteration cases).
 #include <benchmark/benchmark.h>
 #include <cuda_runtime_api.h>
 
@@ -14,9 +14,11 @@
 #include <vector>
 
 #include "gladius/backend.hpp"
+#include "gladius/cql_trainer.hpp"
 #include "gladius/dataset.hpp"
 #include "gladius/off_gladius_config.hpp"
 #include "gladius/off_gladius_trainer.hpp"
+#include "gladius/optidice_trainer.hpp"
 #include "host/cuda/cuda_backend.hpp"
 
 namespace gladius {
@@ -233,43 +235,49 @@ struct PaperConfig {
 constexpr PaperConfig kPaperConfigs[] = {
     {"CartPole-v1", 4, 2}, {"Acrobot-v1", 6, 3}, {"LunarLander-v3", 8, 4}};
 
-// Whole iterations through the trainer (xi_steps ascent steps and one descent step, as the
-// paper config of the environment), R replicas, timed over a CUDA-graph replay.
-void BM_OffGladiusIteration(benchmark::State& state) {
-  if (!have_device(state)) return;
-  const PaperConfig& paper = kPaperConfigs[state.range(0)];
-  const int obs_dim = paper.obs_dim, actions = paper.actions;
-  const int R = int(state.range(1));
-  auto backend = std::make_unique<CudaBackend>(0);
+// A random dataset of the paper config's shapes (the timing does not depend on the values).
+Dataset random_dataset(const PaperConfig& paper) {
   std::mt19937_64 rng(99);
   Dataset data;
-  data.obs_dim = obs_dim;
-  data.num_actions = actions;
+  data.obs_dim = paper.obs_dim;
+  data.num_actions = paper.actions;
   const int n = 100000;
-  data.obs = random_floats(std::size_t(n) * obs_dim, rng);
-  data.next_obs = random_floats(std::size_t(n) * obs_dim, rng);
+  data.obs = random_floats(std::size_t(n) * paper.obs_dim, rng);
+  data.next_obs = random_floats(std::size_t(n) * paper.obs_dim, rng);
   data.reward = random_floats(n, rng);
   for (int i = 0; i < n; ++i) {
-    data.action.push_back(std::int32_t(rng() % actions));
+    data.action.push_back(std::int32_t(rng() % paper.actions));
     data.terminated.push_back(rng() % 50 == 0);
     data.truncated.push_back(0);
   }
-  OffGladiusConfig config = OffGladiusConfig::paper_defaults(paper.env);
+  return data;
+}
+
+// R replicas (seeds 0 .. R-1) of the config's first replica.
+void set_replicas(OffGladiusConfig& config, int R) {
   const ReplicaConfig base = config.replicas.front();
   config.replicas.clear();
   for (int r = 0; r < R; ++r)
     config.replicas.push_back(ReplicaConfig{std::uint64_t(r), base.lr_q, base.lr_xi, base.lambda});
-  OffGladiusTrainer trainer(*backend, data, config);
+}
+
+// Whole iterations through a trainer (for Off-GLADIUS: xi_steps ascent steps and one descent
+// step), with the paper config of the environment and R replicas, timed over a CUDA-graph
+// replay.
+template <class Trainer>
+void time_iterations(benchmark::State& state, const PaperConfig& paper, int R, CudaBackend& backend,
+                     Trainer& trainer) {
   trainer.train(5);
-  backend->synchronize();
+  backend.synchronize();
   constexpr int kIterations = 20;
+  cudaStream_t stream = backend.stream();
   cudaEvent_t start, stop;
   cudaEventCreate(&start);
   cudaEventCreate(&stop);
   for (auto _ : state) {
-    cudaEventRecord(start, backend->stream());
+    cudaEventRecord(start, stream);
     trainer.train(kIterations);
-    cudaEventRecord(stop, backend->stream());
+    cudaEventRecord(stop, stream);
     cudaEventSynchronize(stop);
     float ms = 0;
     cudaEventElapsedTime(&ms, start, stop);
@@ -282,6 +290,41 @@ void BM_OffGladiusIteration(benchmark::State& state) {
       benchmark::Counter(double(R), benchmark::Counter::kIsIterationInvariantRate);
   cudaEventDestroy(start);
   cudaEventDestroy(stop);
+}
+
+void BM_OffGladiusIteration(benchmark::State& state) {
+  if (!have_device(state)) return;
+  const PaperConfig& paper = kPaperConfigs[state.range(0)];
+  const int R = int(state.range(1));
+  auto backend = std::make_unique<CudaBackend>(0);
+  OffGladiusConfig config = OffGladiusConfig::paper_defaults(paper.env);
+  set_replicas(config, R);
+  OffGladiusTrainer trainer(*backend, random_dataset(paper), config);
+  time_iterations(state, paper, R, *backend, trainer);
+}
+
+// One CQL iteration: one Q update (TD + conservative term) and the target bookkeeping.
+void BM_CqlIteration(benchmark::State& state) {
+  if (!have_device(state)) return;
+  const PaperConfig& paper = kPaperConfigs[state.range(0)];
+  const int R = int(state.range(1));
+  auto backend = std::make_unique<CudaBackend>(0);
+  CqlConfig config = CqlConfig::paper_defaults(paper.env);
+  set_replicas(config.common, R);
+  CqlTrainer trainer(*backend, random_dataset(paper), config);
+  time_iterations(state, paper, R, *backend, trainer);
+}
+
+// One OptiDICE iteration: the nu, w and policy updates.
+void BM_OptiDiceIteration(benchmark::State& state) {
+  if (!have_device(state)) return;
+  const PaperConfig& paper = kPaperConfigs[state.range(0)];
+  const int R = int(state.range(1));
+  auto backend = std::make_unique<CudaBackend>(0);
+  OptiDiceConfig config = OptiDiceConfig::paper_defaults(paper.env);
+  set_replicas(config.common, R);
+  OptiDiceTrainer trainer(*backend, random_dataset(paper), config);
+  time_iterations(state, paper, R, *backend, trainer);
 }
 
 // MinTime counts manual (GPU) time: a short budget keeps each case to about a second of wall.
@@ -297,6 +340,16 @@ GLADIUS_REPLICA_BENCH(BM_AdamStep);
 GLADIUS_REPLICA_BENCH(BM_SampleTransitions);
 BENCHMARK(BM_OffGladiusIteration)
     ->ArgsProduct({{0, 1, 2}, {1, 5, 27, 135}})
+    ->UseManualTime()
+    ->MinTime(0.05)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CqlIteration)
+    ->ArgsProduct({{0, 1, 2}, {1, 5}})
+    ->UseManualTime()
+    ->MinTime(0.05)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OptiDiceIteration)
+    ->ArgsProduct({{0, 1, 2}, {1, 5}})
     ->UseManualTime()
     ->MinTime(0.05)
     ->Unit(benchmark::kMicrosecond);

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Everything one GPU-machine call should do, in the order of its importance, within a wall-time
+# budget (the machine's per-call limit): the GPU tests, compute-sanitizer, the benchmarks and
+# the PyTorch reference (bench/device_run.sh), the CPU-vs-CUDA training comparison
+# (bench/compare_backends.sh), then the paper runs (bench/paper_runs.sh) with the time left.
+# The paper runs' datasets are built on the CPU cores while the benchmarks run (that does not
+# touch the GPU). Results go to $OUT.
+#
+#   OUT=dir bench/device_full.sh [BUDGET_S=570]
+#
+# Environment: as bench/device_run.sh, plus COMPARE_ITERS (default 400) and PAPER (set to 0:
+# no paper runs).
+set -uo pipefail
+cd "$(dirname "$0")/.."
+out=${OUT:-device-out}
+budget=${1:-570}
+mkdir -p "$out"
+t0=$(date +%s)
+paper=/tmp/gladius-paper
+export LD_LIBRARY_PATH="$PWD/build-device/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+
+if [ "${PAPER:-1}" != 0 ]; then
+  PHASE=data bash bench/paper_runs.sh build-device/gladius "$paper" >"$out/paper_data.log" 2>&1 &
+  data_pid=$!
+fi
+
+OUT=$out bash bench/device_run.sh >"$out/device_run.log" 2>&1
+echo "device_run exit $? after $(($(date +%s) - t0)) s"
+grep -E '^\[  (PASSED|FAILED|SKIPPED) |tests ran|compute-sanitizer|ERROR SUMMARY|RACECHECK SUMMARY|exit' \
+  "$out/device_run.log" | head -30
+
+timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \
+  "${COMPARE_ITERS:-400}" >"$out/compare.log" 2>&1
+echo "compare_backends exit $? after $(($(date +%s) - t0)) s"
+tail -8 "$out/compare.log"
+
+if [ "${PAPER:-1}" != 0 ]; then
+  wait "$data_pid"
+  left=$((budget - ($(date +%s) - t0) - 20))
+  if [ "$left" -gt 30 ]; then
+    PHASE=train bash bench/paper_runs.sh build-device/gladius "$paper" cuda "$left" \
+      >"$out/paper_train.log" 2>&1
+    tail -14 "$out/paper_train.log"
+    mkdir -p "$out/paper"
+    cp "$paper/summary.md" "$out/paper/" 2>/dev/null
+    for dir in "$paper"/*/; do
+      env=$(basename "$dir")
+      mkdir -p "$out/paper/$env"
+      cp "$dir"/*.log "$out/paper/$env/" 2>/dev/null
+      for run in "$dir"/*/metrics.csv; do
+        [ -f "$run" ] && cp "$run" "$out/paper/$env/$(basename "$(dirname "$run")").csv"
+      done
+    done
+  else
+    echo "paper runs: no time left ($left s)"
+  fi
+fi
+echo "done after $(($(date +%s) - t0)) s"
