@@ -1,8 +1,8 @@
 // The soft-Bellman arithmetic of one row, shared by the CPU backend and the CUDA kernels so that
 // both compute the same function (DESIGN.md section 1).
 //
-//   V(s)   = lambda * logsumexp_a(Q(s,a) / lambda) = M + lambda * log sum_a exp((Q(s,a) - M) /
-//   lambda) pi(a|s) = softmax_a(Q(s,a) / lambda)
+//   V(s)   = lambda logsumexp_a(Q(s,a) / lambda) = M + lambda log sum_a exp((Q(s,a) - M) / lambda)
+//   pi(a|s) = softmax_a(Q(s,a) / lambda)
 //
 // Subtracting M = max_a Q keeps every exponent <= 0, so the sum lies in [1, |A|]: finite for any
 // finite Q and any lambda > 0 (tested for |Q| <= 1e4 and lambda in [1e-3, 1e2]).
