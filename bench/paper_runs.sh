@@ -7,34 +7,37 @@
 #
 #   bench/paper_runs.sh GLADIUS_BINARY OUT_DIR [BACKEND=cuda] [TIME_LIMIT_S=400]
 #
-# The three environments run side by side, and so do the three algorithms of each, sharing the
-# device (the wall times are therefore those of 9 concurrent runs, not of one run alone). A run
-# still going at TIME_LIMIT_S is stopped and reported with the iterations it reached.
+# The datasets are built side by side (CPU only). Training takes one environment at a time, its
+# three algorithms side by side on the device (the wall times are those of 3 concurrent runs,
+# not of one run alone). A run still going at TIME_LIMIT_S is stopped and reported with the
+# iterations it reached.
 # Environment: ITERS (iterations, default the paper's per environment), EVAL_EVERY (default
 # 1000), TRANSITIONS (behaviour-policy transitions; default the paper's 700k, plus 300k random),
 # PHASE (data: only the policies and datasets, which need no GPU; train: only the training, on
-# datasets an earlier data phase wrote into OUT_DIR; default both).
+# datasets an earlier data phase wrote into OUT_DIR; default both), ENVS (space-separated
+# environments, default all three).
 set -uo pipefail
 gladius=$1
 out=$2
 backend=${3:-cuda}
 limit=${4:-400}
 mkdir -p "$out"
-envs=(CartPole-v1 Acrobot-v1 LunarLander-v3)
+read -r -a envs <<<"${ENVS:-CartPole-v1 Acrobot-v1 LunarLander-v3}"
 algos=(off-gladius cql optidice)
 
 phase=${PHASE:-all}
 
-run_env() {
+make_data() {
   local env=$1 dir=$out/$1
   mkdir -p "$dir"
-  if [ "$phase" != train ]; then
-    "$gladius" ppo --env "$env" --out "$dir/ppo.gppo" --quiet >"$dir/ppo.log" 2>&1 || return 1
-    "$gladius" collect --env "$env" --behavior "ppo:$dir/ppo.gppo" --out "$dir/data" --force \
-      ${TRANSITIONS:+--transitions $TRANSITIONS --random-transitions $((TRANSITIONS * 3 / 7))} \
-      >"$dir/collect.log" 2>&1 || return 1
-  fi
-  [ "$phase" = data ] && return 0
+  "$gladius" ppo --env "$env" --out "$dir/ppo.gppo" --quiet >"$dir/ppo.log" 2>&1 || return 1
+  "$gladius" collect --env "$env" --behavior "ppo:$dir/ppo.gppo" --out "$dir/data" --force \
+    ${TRANSITIONS:+--transitions $TRANSITIONS --random-transitions $((TRANSITIONS * 3 / 7))} \
+    >"$dir/collect.log" 2>&1
+}
+
+train_env() {
+  local env=$1 dir=$out/$1
   for algo in "${algos[@]}"; do
     timeout "$limit" "$gladius" train --algo "$algo" --dataset "$dir/data" --env "$env" \
       --backend "$backend" --seeds 5 --eval-every "${EVAL_EVERY:-1000}" --eval-episodes 10 \
@@ -45,10 +48,14 @@ run_env() {
 }
 
 start=$(date +%s)
-for env in "${envs[@]}"; do run_env "$env" & done
-wait
-echo "phase $phase done in $(($(date +%s) - start)) s"
+if [ "$phase" != train ]; then
+  for env in "${envs[@]}"; do make_data "$env" & done  # CPU only: side by side
+  wait
+  echo "datasets done in $(($(date +%s) - start)) s"
+fi
 [ "$phase" = data ] && exit 0
+for env in "${envs[@]}"; do train_env "$env"; done  # one environment's three runs at a time
+echo "training done in $(($(date +%s) - start)) s"
 
 python3 - "$out" "${envs[@]}" <<'PY'
 import csv, math, os, sys

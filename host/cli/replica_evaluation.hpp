@@ -13,21 +13,24 @@
 namespace gladius::cli {
 
 // Every replica plays the same episodes (seeds eval_seed + i), so rows at different iterations
-// and different replicas compare like with like.
+// and different replicas compare like with like. All replicas' episodes run together, one
+// forward over every replica per environment step (evaluate_replica_policies).
 template <class Trainer>
 std::vector<EvaluationSummary> evaluate_replicas(Backend& backend, const Trainer& trainer,
                                                  const OffGladiusConfig& config,
                                                  const std::string& env, QPolicyKind kind,
                                                  int episodes, std::uint64_t eval_seed) {
-  std::vector<EvaluationSummary> out;
-  for (int r = 0; r < trainer.replicas(); ++r) {
+  const int R = trainer.replicas();
+  std::vector<float> q_params;
+  std::vector<float> lambdas;
+  for (int r = 0; r < R; ++r) {
     const ReplicaState state = trainer.state(r);
-    const auto policy =
-        make_q_policy(backend, trainer.q_layout(), state.q_params, kind,
-                      config.replicas[static_cast<std::size_t>(r)].lambda, episodes);
-    out.push_back(evaluate_policy(env, *policy, episodes, eval_seed));
+    q_params.insert(q_params.end(), state.q_params.begin(), state.q_params.end());
+    lambdas.push_back(config.replicas[static_cast<std::size_t>(r)].lambda);
   }
-  return out;
+  const auto policy = make_replica_q_policy(backend, trainer.q_layout(), q_params, kind,
+                                            std::move(lambdas), episodes);
+  return evaluate_replica_policies(env, *policy, R, episodes, eval_seed);
 }
 
 }  // namespace gladius::cli

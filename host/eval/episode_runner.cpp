@@ -27,7 +27,8 @@ void run_episodes(std::string_view env_id, BatchPolicy& policy, int max_copies,
   auto start = [&](std::size_t i) {
     if (!hooks.may_start()) return false;
     const std::int64_t k = next_episode++;
-    const std::uint64_t seed = first_seed + static_cast<std::uint64_t>(k);
+    const std::uint64_t seed =
+        hooks.seed_of ? hooks.seed_of(k) : first_seed + static_cast<std::uint64_t>(k);
     const std::vector<float> first = envs.env(static_cast<int>(i)).reset(seed);
     std::copy(first.begin(), first.end(), obs.begin() + static_cast<std::ptrdiff_t>(i * dim));
     policy.begin_episode(static_cast<int>(i), seed);

@@ -28,9 +28,12 @@ struct EpisodeHooks {
   // Called with each episode's first observation.
   std::function<void(std::int64_t episode, std::span<const float> observation)> on_start;
   std::function<void(const StepRecord&)> on_step;
+  // Episode k's reset seed; unset: first_seed + k.
+  std::function<std::uint64_t(std::int64_t episode)> seed_of;
 };
 
-// Episode k starts from reset(first_seed + k) and policy.begin_episode(slot, first_seed + k).
+// Episode k starts from reset(seed) and policy.begin_episode(slot, seed), seed = first_seed + k
+// (or hooks.seed_of(k)). The first episodes go to copies 0, 1, ... in order.
 // Runs min(policy.num_slots(), max_copies) copies until no episode is running.
 void run_episodes(std::string_view env_id, BatchPolicy& policy, int max_copies,
                   std::uint64_t first_seed, const EpisodeHooks& hooks);

@@ -51,4 +51,40 @@ EvaluationSummary evaluate_policy(std::string_view env_id, BatchPolicy& policy, 
   return summarize_episodes(std::move(returns), std::move(lengths));
 }
 
+std::vector<EvaluationSummary> evaluate_replica_policies(std::string_view env_id,
+                                                         BatchPolicy& policy, int replicas,
+                                                         int episodes, std::uint64_t seed) {
+  if (replicas < 1 || episodes < 1) {
+    throw std::invalid_argument("evaluation needs at least 1 replica and 1 episode, got " +
+                                std::to_string(replicas) + " and " + std::to_string(episodes));
+  }
+  const std::int64_t total = std::int64_t(replicas) * episodes;
+  if (policy.num_slots() != total) {
+    throw std::invalid_argument("evaluate_replica_policies: the policy has " +
+                                std::to_string(policy.num_slots()) + " slots, expected " +
+                                std::to_string(total) + " (replicas x episodes)");
+  }
+  const auto n = static_cast<std::size_t>(total);
+  std::vector<double> returns(n, 0.0);
+  std::vector<std::int64_t> lengths(n, 0);
+  std::int64_t started = 0;
+  eval::EpisodeHooks hooks;
+  // Every copy takes one episode at the start (copy k plays episode k, in slot k) and no more.
+  hooks.may_start = [&] { return started < total ? (++started, true) : false; };
+  hooks.seed_of = [&](std::int64_t k) { return seed + static_cast<std::uint64_t>(k % episodes); };
+  hooks.on_step = [&](const eval::StepRecord& r) {
+    returns[static_cast<std::size_t>(r.episode)] += r.reward;
+    ++lengths[static_cast<std::size_t>(r.episode)];
+  };
+  eval::run_episodes(env_id, policy, static_cast<int>(total), seed, hooks);
+  std::vector<EvaluationSummary> out;
+  const auto e = static_cast<std::ptrdiff_t>(episodes);
+  for (std::ptrdiff_t r = 0; r < replicas; ++r) {
+    out.push_back(summarize_episodes(
+        std::vector<double>(returns.begin() + r * e, returns.begin() + (r + 1) * e),
+        std::vector<std::int64_t>(lengths.begin() + r * e, lengths.begin() + (r + 1) * e)));
+  }
+  return out;
+}
+
 }  // namespace gladius

@@ -1,8 +1,9 @@
-// Policies of a trained Q network: greedy argmax_a Q and softmax(Q / lambda), every active
-// slot's observation in one forward on the backend.
+// Policies of trained Q networks: greedy argmax_a Q and softmax(Q / lambda), every slot's
+// observation (of every replica) in one forward on the backend.
 #include <algorithm>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "gladius/envs.hpp"
@@ -13,30 +14,40 @@
 namespace gladius {
 namespace {
 
+// R replicas' Q networks, slots_per_replica slots each: slot s belongs to replica
+// s / slots_per_replica. Every act() runs one forward over all slots of all replicas (slots
+// without an episode compute a row that is ignored), so the number of rows never depends on
+// which episodes are still running, and a replica's rows are computed exactly as alone.
 class QPolicy final : public BatchPolicy {
  public:
   QPolicy(Backend& backend, const MlpLayout& layout, std::span<const float> q_params,
-          QPolicyKind kind, float lambda, int num_slots)
+          QPolicyKind kind, std::vector<float> lambdas, int slots_per_replica)
       : backend_(backend),
         layout_(layout),
         kind_(kind),
-        lambda_(lambda),
-        slots_(num_slots),
-        seeds_(static_cast<std::size_t>(num_slots), 0),
-        steps_(static_cast<std::size_t>(num_slots), 0) {
-    if (q_params.size() != layout.stride()) {
-      throw std::invalid_argument("Q policy: expected " + std::to_string(layout.stride()) +
-                                  " parameters for a " + layout.spec().describe() +
-                                  " network, got " + std::to_string(q_params.size()));
+        lambdas_(std::move(lambdas)),
+        replicas_(static_cast<int>(lambdas_.size())),
+        per_replica_(slots_per_replica),
+        slots_(replicas_ * slots_per_replica),
+        seeds_(static_cast<std::size_t>(std::max(slots_, 0)), 0),
+        steps_(static_cast<std::size_t>(std::max(slots_, 0)), 0) {
+    if (replicas_ < 1) throw std::invalid_argument("Q policy: needs at least one replica");
+    if (q_params.size() != layout.stride() * static_cast<std::size_t>(replicas_)) {
+      throw std::invalid_argument("Q policy: expected " +
+                                  std::to_string(layout.stride() * replicas_) + " parameters (" +
+                                  std::to_string(replicas_) + " x " + layout.spec().describe() +
+                                  "), got " + std::to_string(q_params.size()));
     }
-    if (num_slots < 1) throw std::invalid_argument("Q policy: num_slots must be >= 1");
-    if (kind == QPolicyKind::kSoftmax && !(lambda > 0.0f)) {
-      throw std::invalid_argument("softmax policy: lambda must be positive, got " +
-                                  std::to_string(lambda));
+    if (slots_per_replica < 1) throw std::invalid_argument("Q policy: num_slots must be >= 1");
+    for (float lambda : lambdas_) {
+      if (kind == QPolicyKind::kSoftmax && !(lambda > 0.0f)) {
+        throw std::invalid_argument("softmax policy: lambda must be positive, got " +
+                                    std::to_string(lambda));
+      }
     }
     // Buffers sized for every slot once: a forward per step must not allocate (on CUDA an
     // allocation synchronises the device).
-    const auto rows = static_cast<std::size_t>(num_slots);
+    const auto rows = static_cast<std::size_t>(slots_);
     params_ = backend.allocate_array<float>(q_params.size());
     backend.copy_to_device(params_.data(), q_params.data(), q_params.size() * sizeof(float));
     input_ =
@@ -44,7 +55,6 @@ class QPolicy final : public BatchPolicy {
     hidden_ = backend.allocate_array<float>(std::max<std::size_t>(1, rows * layout.hidden_total()));
     output_ =
         backend.allocate_array<float>(rows * static_cast<std::size_t>(layout.spec().output_dim));
-    host_input_.resize(input_.size());
     host_output_.resize(output_.size());
     pi_.resize(static_cast<std::size_t>(layout.spec().output_dim));
     backend.synchronize();  // the upload may be asynchronous; q_params need not outlive this
@@ -61,28 +71,25 @@ class QPolicy final : public BatchPolicy {
            std::span<int> actions) override {
     const auto dim = static_cast<std::size_t>(layout_.spec().input_dim);
     const int num_actions = layout_.spec().output_dim;
-    // Gather the active rows so the forward covers only episodes in flight.
-    rows_.clear();
-    for (std::size_t i = 0; i < static_cast<std::size_t>(slots_); ++i) {
-      if (!active[i]) continue;
-      std::copy_n(observations.begin() + static_cast<std::ptrdiff_t>(i * dim), dim,
-                  host_input_.begin() + static_cast<std::ptrdiff_t>(rows_.size() * dim));
-      rows_.push_back(i);
+    const auto slots = static_cast<std::size_t>(slots_);
+    if (std::none_of(active.begin(), active.begin() + static_cast<std::ptrdiff_t>(slots),
+                     [](std::uint8_t a) { return a != 0; })) {
+      return;
     }
-    if (rows_.empty()) return;
-    const int n = static_cast<int>(rows_.size());
-    backend_.copy_to_device(input_.data(), host_input_.data(), rows_.size() * dim * sizeof(float));
-    backend_.mlp_forward(layout_, 1, n, params_.data(), input_.data(), 0, hidden_.data(),
+    backend_.copy_to_device(input_.data(), observations.data(), slots * dim * sizeof(float));
+    backend_.mlp_forward(layout_, replicas_, per_replica_, params_.data(), input_.data(),
+                         static_cast<std::size_t>(per_replica_) * dim, hidden_.data(),
                          output_.data());
     backend_.copy_to_host(host_output_.data(), output_.data(),
-                          rows_.size() * static_cast<std::size_t>(num_actions) * sizeof(float));
-    for (std::size_t j = 0; j < rows_.size(); ++j) {
-      const std::size_t slot = rows_[j];
-      const float* q = host_output_.data() + j * static_cast<std::size_t>(num_actions);
+                          slots * static_cast<std::size_t>(num_actions) * sizeof(float));
+    for (std::size_t slot = 0; slot < slots; ++slot) {
+      if (!active[slot]) continue;
+      const float* q = host_output_.data() + slot * static_cast<std::size_t>(num_actions);
       if (kind_ == QPolicyKind::kGreedy) {
         actions[slot] = static_cast<int>(std::max_element(q, q + num_actions) - q);
       } else {
-        soft_policy(q, num_actions, lambda_, pi_.data());
+        soft_policy(q, num_actions, lambdas_[slot / static_cast<std::size_t>(per_replica_)],
+                    pi_.data());
         const Philox4x32 bits =
             eval::policy_draw(seeds_[slot], eval::PolicyStream::kSoftmax, steps_[slot]++);
         actions[slot] =
@@ -92,21 +99,23 @@ class QPolicy final : public BatchPolicy {
   }
 
   std::string name() const override {
-    return kind_ == QPolicyKind::kGreedy ? "greedy"
-                                         : "softmax (lambda " + std::to_string(lambda_) + ")";
+    return kind_ == QPolicyKind::kGreedy
+               ? "greedy"
+               : "softmax (lambda " + std::to_string(lambdas_.front()) + ")";
   }
 
  private:
   Backend& backend_;
   MlpLayout layout_;
   QPolicyKind kind_;
-  float lambda_;
+  std::vector<float> lambdas_;
+  int replicas_;
+  int per_replica_;
   int slots_;
   std::vector<std::uint64_t> seeds_;
   std::vector<std::uint64_t> steps_;
   DeviceArray<float> params_, input_, hidden_, output_;
-  std::vector<float> host_input_, host_output_, pi_;
-  std::vector<std::size_t> rows_;
+  std::vector<float> host_output_, pi_;
 };
 
 }  // namespace
@@ -133,7 +142,16 @@ QPolicyKind parse_q_policy_kind(std::string_view name) {
 std::unique_ptr<BatchPolicy> make_q_policy(Backend& backend, const MlpLayout& layout,
                                            std::span<const float> q_params, QPolicyKind kind,
                                            float lambda, int num_slots) {
-  return std::make_unique<QPolicy>(backend, layout, q_params, kind, lambda, num_slots);
+  return std::make_unique<QPolicy>(backend, layout, q_params, kind, std::vector<float>{lambda},
+                                   num_slots);
+}
+
+std::unique_ptr<BatchPolicy> make_replica_q_policy(Backend& backend, const MlpLayout& layout,
+                                                   std::span<const float> q_params,
+                                                   QPolicyKind kind, std::vector<float> lambdas,
+                                                   int slots_per_replica) {
+  return std::make_unique<QPolicy>(backend, layout, q_params, kind, std::move(lambdas),
+                                   slots_per_replica);
 }
 
 }  // namespace gladius

@@ -48,11 +48,20 @@ QPolicyKind parse_q_policy_kind(std::string_view name);
 void check_q_network_fits(const MlpSpec& spec, std::string_view env_id, const std::string& origin);
 
 // A policy of the Q network `layout` with parameters `q_params` (layout.stride() host floats,
-// copied to the backend). All active slots go through one Backend::mlp_forward per act().
+// copied to the backend). All slots go through one Backend::mlp_forward per act().
 // `lambda` is used by kSoftmax only. The backend must outlive the policy.
 std::unique_ptr<BatchPolicy> make_q_policy(Backend& backend, const MlpLayout& layout,
                                            std::span<const float> q_params, QPolicyKind kind,
                                            float lambda, int num_slots);
+
+// The policies of R = lambdas.size() Q networks at once: q_params holds R x layout.stride()
+// host floats, and slot s acts for replica s / slots_per_replica (with that replica's lambda).
+// Every act() is one forward over all R x slots_per_replica slots; each replica's actions are
+// exactly those of make_q_policy with its own parameters. For evaluate_replica_policies.
+std::unique_ptr<BatchPolicy> make_replica_q_policy(Backend& backend, const MlpLayout& layout,
+                                                   std::span<const float> q_params,
+                                                   QPolicyKind kind, std::vector<float> lambdas,
+                                                   int slots_per_replica);
 
 // Runs one gladius::Policy (gladius/policies.hpp) per slot, made by make_policy(spec, env_id,
 // episode seed) at the start of every episode: "random", "heuristic", "heuristic:EPS".
@@ -77,6 +86,14 @@ struct EvaluationSummary {
 // copies; episode k starts from reset(seed + k). Throws std::invalid_argument when episodes < 1.
 EvaluationSummary evaluate_policy(std::string_view env_id, BatchPolicy& policy, int episodes,
                                   std::uint64_t seed);
+
+// R = replicas policies evaluated side by side, as if evaluate_policy(env_id, policy of
+// replica r, episodes, seed) ran for each r: `policy` has replicas x episodes slots, slot s
+// acting for replica s / episodes (make_replica_q_policy), and replica r's episode e starts from
+// reset(seed + e). All replicas x episodes episodes run at once, one act() per step for all.
+std::vector<EvaluationSummary> evaluate_replica_policies(std::string_view env_id,
+                                                         BatchPolicy& policy, int replicas,
+                                                         int episodes, std::uint64_t seed);
 
 // The statistics of EvaluationSummary for given returns and lengths (same size, not empty).
 EvaluationSummary summarize_episodes(std::vector<double> returns,

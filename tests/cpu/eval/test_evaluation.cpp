@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <span>
 #include <stdexcept>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "gladius/backend.hpp"
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
+#include "gladius/mlp.hpp"
 #include "gladius/policies.hpp"
 #include "gladius/soft_bellman.hpp"
 
@@ -167,6 +169,36 @@ TEST(QPolicy, RefusesAMismatchedNetwork) {
   auto backend = make_cpu_backend(1);
   EXPECT_THROW(make_q_policy(*backend, MlpLayout(c.q_spec), std::vector<float>(3, 0.0f),
                              QPolicyKind::kGreedy, 1.0f, 1),
+               std::invalid_argument);
+}
+
+// Evaluating R replicas side by side gives each replica exactly the episodes it plays alone,
+// greedy and softmax, whatever the other replicas do (their networks differ).
+TEST(QPolicy, ReplicasEvaluatedTogetherMatchEachAlone) {
+  auto backend = make_cpu_backend(1);
+  const MlpLayout layout(MlpSpec{4, {16}, 2});
+  constexpr int kReplicas = 3, kEpisodes = 4;
+  const std::vector<float> lambdas = {0.5f, 1.0f, 2.0f};
+  std::vector<float> params(kReplicas * layout.stride());
+  for (int r = 0; r < kReplicas; ++r)
+    orthogonal_init(layout, 40 + r, 1.0f, params.data() + r * layout.stride());
+  for (const QPolicyKind kind : {QPolicyKind::kGreedy, QPolicyKind::kSoftmax}) {
+    auto together = make_replica_q_policy(*backend, layout, params, kind, lambdas, kEpisodes);
+    const std::vector<EvaluationSummary> all =
+        evaluate_replica_policies("CartPole-v1", *together, kReplicas, kEpisodes, 7);
+    ASSERT_EQ(all.size(), std::size_t(kReplicas));
+    for (int r = 0; r < kReplicas; ++r) {
+      const std::span<const float> mine(params.data() + r * layout.stride(), layout.stride());
+      auto alone = make_q_policy(*backend, layout, mine, kind, lambdas[r], kEpisodes);
+      const EvaluationSummary one = evaluate_policy("CartPole-v1", *alone, kEpisodes, 7);
+      EXPECT_EQ(all[r].returns, one.returns) << "replica " << r;
+      EXPECT_EQ(all[r].lengths, one.lengths) << "replica " << r;
+    }
+  }
+  auto wrong = make_replica_q_policy(*backend, layout, params, QPolicyKind::kGreedy, lambdas, 2);
+  EXPECT_THROW(evaluate_replica_policies("CartPole-v1", *wrong, kReplicas, kEpisodes, 7),
+               std::invalid_argument);
+  EXPECT_THROW(make_replica_q_policy(*backend, layout, params, QPolicyKind::kGreedy, {1.0f}, 2),
                std::invalid_argument);
 }
 
