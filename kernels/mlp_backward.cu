@@ -42,31 +42,26 @@ __global__ void __launch_bounds__(kTileThreads)
                              float* __restrict__ grad_input) {
   constexpr int kRpt = kRowsPerThread<kRows>;
   extern __shared__ float4 shared4[];
-  float* shared = reinterpret_cast<float*>(shared4);
-  const int act_stride = activation_stride(shape.max_width);
-  float* act = shared;                            // this layer's input tile
-  float* act_next = shared + kRows * act_stride;  // its output (the next layer's input)
-  float* w_ring = shared + 2 * kRows * act_stride;
+  FusedTileMemory<kRows> memory(reinterpret_cast<float*>(shared4), shape.max_width);
+  const int act_stride = memory.act_stride;
+  float* act = memory.act;            // this layer's input tile
+  float* act_next = memory.act_next;  // its output (the next layer's input)
 
   const int replica = blockIdx.y;
   const int row0 = blockIdx.x * kRows;
   const int valid = min(kRows, rows - row0);
   const int tx = threadIdx.x, ty = threadIdx.y;
-  const int tid = ty * kThreadsX + tx;
   const float* p = params + replica * shape.stride;
   const std::size_t cache_base = std::size_t(replica) * rows * shape.hidden_total;
   const int last = shape.num_layers - 1;
   const int lowest = grad_input != nullptr ? 0 : 1;
-  WeightChunkPipeline<true> weights(shape, p, last, lowest, w_ring, shape.max_width);
+  WeightChunkPipeline<true> weights(shape, p, last, lowest, memory.w_ring, shape.max_width);
   weights.start();
 
-  // Rows past the batch and columns up to the next multiple of 4 are zero (see chunk_matmul).
-  const int out_last = shape.out[last], out_last_padded = activation_stride(out_last);
-  const float* g = grad_output + (std::size_t(replica) * rows + row0) * out_last;
-  for (int e = tid; e < kRows * out_last_padded; e += kTileThreads) {
-    const int n = e / out_last_padded, k = e - n * out_last_padded;
-    act[n * act_stride + k] = n < valid && k < out_last ? g[n * out_last + k] : 0.0f;
-  }
+  const int out_last = shape.out[last];
+  load_padded_tile<kRows>(act, act_stride,
+                          grad_output + (std::size_t(replica) * rows + row0) * out_last, out_last,
+                          valid);
 
   for (int l = last; l >= lowest; --l) {
     const int in = shape.in[l], out = shape.out[l], in_padded = activation_stride(in);
@@ -245,12 +240,12 @@ __global__ void weight_grad_reduce_kernel(MlpShape shape, int slices,
 void configure_mlp_backward() {
   MlpShape widest;
   widest.max_width = kMaxFusedWidth;
-  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_backward_data_kernel<16>,
-                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                          int(mlp_shared_bytes(widest, 16))));
-  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_backward_data_kernel<32>,
-                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                          int(mlp_shared_bytes(widest, 32))));
+  for_each_tile_rows([&](auto rows) {
+    constexpr int kRows = decltype(rows)::value;
+    GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_backward_data_kernel<kRows>,
+                                            cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                            int(mlp_shared_bytes(widest, kRows))));
+  });
 }
 
 std::size_t mlp_backward_workspace_floats(const MlpShape& shape, int replicas, int rows) {
@@ -271,13 +266,10 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
     const dim3 grid((rows + tile_rows - 1) / tile_rows, replicas);
     const dim3 block(kThreadsX, kThreadsY);
     const std::size_t bytes = mlp_shared_bytes(shape, tile_rows);
-    if (tile_rows == 16) {
-      mlp_backward_data_kernel<16><<<grid, block, bytes, stream>>>(shape, rows, params, hidden,
-                                                                   grad_output, delta, grad_input);
-    } else {
-      mlp_backward_data_kernel<32><<<grid, block, bytes, stream>>>(shape, rows, params, hidden,
-                                                                   grad_output, delta, grad_input);
-    }
+    with_tile_rows(tile_rows, [&](auto tile) {
+      mlp_backward_data_kernel<decltype(tile)::value><<<grid, block, bytes, stream>>>(
+          shape, rows, params, hidden, grad_output, delta, grad_input);
+    });
     GLADIUS_CUDA_CHECK_LAUNCH();
   }
 

@@ -24,29 +24,24 @@ __global__ void __launch_bounds__(kTileThreads)
                        float* __restrict__ hidden, float* __restrict__ output) {
   constexpr int kRpt = kRowsPerThread<kRows>;
   extern __shared__ float4 shared4[];
-  float* shared = reinterpret_cast<float*>(shared4);
-  const int act_stride = activation_stride(shape.max_width);
-  float* act = shared;                            // this layer's input tile
-  float* act_next = shared + kRows * act_stride;  // its output (the next layer's input)
-  float* w_ring = shared + 2 * kRows * act_stride;
+  FusedTileMemory<kRows> memory(reinterpret_cast<float*>(shared4), shape.max_width);
+  const int act_stride = memory.act_stride;
+  float* act = memory.act;            // this layer's input tile
+  float* act_next = memory.act_next;  // its output (the next layer's input)
 
   const int replica = blockIdx.y;
   const int row0 = blockIdx.x * kRows;
   const int valid = min(kRows, rows - row0);
   const int tx = threadIdx.x, ty = threadIdx.y;
-  const int tid = ty * kThreadsX + tx;
   const float* p = params + replica * shape.stride;
-  WeightChunkPipeline<false> weights(shape, p, 0, shape.num_layers - 1, w_ring, shape.max_width);
+  WeightChunkPipeline<false> weights(shape, p, 0, shape.num_layers - 1, memory.w_ring,
+                                     shape.max_width);
   weights.start();
 
-  // Rows past the batch are zero: they flow through harmlessly and are never written out.
-  // So are the columns up to the next multiple of 4 (tile_matmul reads float4s).
-  const int in0 = shape.in[0], in0_padded = activation_stride(in0);
-  const float* x = input + replica * input_replica_stride + std::size_t(row0) * in0;
-  for (int e = tid; e < kRows * in0_padded; e += kTileThreads) {
-    const int n = e / in0_padded, k = e - n * in0_padded;
-    act[n * act_stride + k] = n < valid && k < in0 ? x[n * in0 + k] : 0.0f;
-  }
+  const int in0 = shape.in[0];
+  load_padded_tile<kRows>(act, act_stride,
+                          input + replica * input_replica_stride + std::size_t(row0) * in0, in0,
+                          valid);
 
   for (int l = 0; l < shape.num_layers; ++l) {
     const int in = shape.in[l], out = shape.out[l], out_padded = activation_stride(out);
@@ -98,12 +93,12 @@ std::size_t mlp_shared_bytes(const MlpShape& shape, int tile_rows) {
 void configure_mlp_forward() {
   MlpShape widest;
   widest.max_width = kMaxFusedWidth;
-  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_forward_kernel<16>,
-                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                          int(mlp_shared_bytes(widest, 16))));
-  GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_forward_kernel<32>,
-                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                          int(mlp_shared_bytes(widest, 32))));
+  for_each_tile_rows([&](auto rows) {
+    constexpr int kRows = decltype(rows)::value;
+    GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_forward_kernel<kRows>,
+                                            cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                            int(mlp_shared_bytes(widest, kRows))));
+  });
 }
 
 void mlp_forward(const MlpShape& shape, int replicas, int rows, const float* params,
@@ -113,13 +108,10 @@ void mlp_forward(const MlpShape& shape, int replicas, int rows, const float* par
   const dim3 grid((rows + tile_rows - 1) / tile_rows, replicas);
   const dim3 block(kThreadsX, kThreadsY);
   const std::size_t bytes = mlp_shared_bytes(shape, tile_rows);
-  if (tile_rows == 16) {
-    mlp_forward_kernel<16><<<grid, block, bytes, stream>>>(shape, rows, params, input,
-                                                           input_replica_stride, hidden, output);
-  } else {
-    mlp_forward_kernel<32><<<grid, block, bytes, stream>>>(shape, rows, params, input,
-                                                           input_replica_stride, hidden, output);
-  }
+  with_tile_rows(tile_rows, [&](auto tile) {
+    mlp_forward_kernel<decltype(tile)::value><<<grid, block, bytes, stream>>>(
+        shape, rows, params, input, input_replica_stride, hidden, output);
+  });
   GLADIUS_CUDA_CHECK_LAUNCH();
 }
 

@@ -3,6 +3,8 @@
 // shared memory by kernels/weight_chunk_pipeline.cuh).
 #pragma once
 
+#include <type_traits>
+
 #include "kernels/mlp_shape.hpp"
 
 namespace gladius::kernels {
@@ -22,9 +24,61 @@ inline constexpr int kWeightTileStride = kChunk + 4;
 template <int kRows>
 inline constexpr int kRowsPerThread = kRows / kThreadsY;
 
+template <int kRows>
+using TileRows = std::integral_constant<int, kRows>;
+
+// f(TileRows<16>{}) or f(TileRows<32>{}): the launch of a kernel templated on its tile height.
+template <class F>
+void with_tile_rows(int tile_rows, F&& f) {
+  if (tile_rows == 16) {
+    f(TileRows<16>{});
+  } else {
+    f(TileRows<32>{});
+  }
+}
+
+// f(TileRows<16>{}), then f(TileRows<32>{}): per-kernel setup of every tile height.
+template <class F>
+void for_each_tile_rows(F&& f) {
+  f(TileRows<16>{});
+  f(TileRows<32>{});
+}
+
 // Activation tiles have a row stride that is a multiple of 4 floats (float4 reads).
 __host__ __device__ inline int activation_stride(int max_width) {
   return (max_width + 3) / 4 * 4;
+}
+
+// The shared memory of a fused MLP kernel: two activation tiles of kRows rows (a layer reads one
+// and writes the other) and then the weight ring (kernels/weight_chunk_pipeline.cuh).
+template <int kRows>
+struct FusedTileMemory {
+  float* act;
+  float* act_next;
+  float* w_ring;
+  int act_stride;
+
+  __device__ FusedTileMemory(float* shared, int max_width)
+      : act(shared),
+        act_next(shared + kRows * activation_stride(max_width)),
+        w_ring(shared + 2 * kRows * activation_stride(max_width)),
+        act_stride(activation_stride(max_width)) {}
+};
+
+// tile[n][k] = m[n][k] for rows n < valid and columns k < width of the row-major `width`-column
+// matrix m, and zero for the other rows of the tile and the columns up to the next multiple of
+// 4 (what chunk_matmul requires). Rows past the batch flow through harmlessly and are never
+// written out.
+template <int kRows>
+__device__ void load_padded_tile(float* tile, int tile_stride, const float* __restrict__ m,
+                                 int width, int valid) {
+  const int padded = activation_stride(width);
+  const int tid = threadIdx.y * blockDim.x + threadIdx.x;
+  const int threads = blockDim.x * blockDim.y;
+  for (int e = tid; e < kRows * padded; e += threads) {
+    const int n = e / padded, k = e - n * padded;
+    tile[n * tile_stride + k] = n < valid && k < width ? m[n * width + k] : 0.0f;
+  }
 }
 
 // Shared floats of a weight chunk for up to `width` columns (rounded up to a warp).

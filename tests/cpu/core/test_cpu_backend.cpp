@@ -52,22 +52,36 @@ TEST(CpuBackend, ForwardAndBackwardTreatReplicasIndependently) {
   }
 }
 
+// A dataset whose every field tells the row it came from: obs[i][k] = 10 i + k, next_obs[i][k] =
+// -(10 i + k), reward 0.5 i, mask i % 2, action i % actions.
+struct NumberedDataset {
+  NumberedDataset(int size, int dim, int actions)
+      : obs(size * dim), next(size * dim), reward(size), mask(size), action(size) {
+    for (int i = 0; i < size; ++i) {
+      for (int k = 0; k < dim; ++k) {
+        obs[i * dim + k] = static_cast<float>(i * 10 + k);
+        next[i * dim + k] = static_cast<float>(-i * 10 - k);
+      }
+      reward[i] = 0.5f * static_cast<float>(i);
+      mask[i] = static_cast<float>(i % 2);
+      action[i] = i % actions;
+    }
+    view =
+        DatasetView{size, dim, obs.data(), next.data(), action.data(), reward.data(), mask.data()};
+  }
+  std::vector<float> obs, next, reward, mask;
+  std::vector<std::int32_t> action;
+  DatasetView view;
+};
+
 TEST(CpuBackend, SamplerIsDeterministicAndGathersWholeTransitions) {
   auto backend = make_cpu_backend(1);
   constexpr int kSize = 50, kDim = 3, kBatch = 16, kReplicas = 2;
-  std::vector<float> obs(kSize * kDim), next(kSize * kDim), reward(kSize), mask(kSize);
-  std::vector<std::int32_t> action(kSize);
-  for (int i = 0; i < kSize; ++i) {
-    for (int k = 0; k < kDim; ++k) {
-      obs[i * kDim + k] = static_cast<float>(i * 10 + k);
-      next[i * kDim + k] = static_cast<float>(-i * 10 - k);
-    }
-    reward[i] = 0.5f * static_cast<float>(i);
-    mask[i] = static_cast<float>(i % 2);
-    action[i] = i % 4;
-  }
-  const DatasetView view{kSize,         kDim,          obs.data(), next.data(),
-                         action.data(), reward.data(), mask.data()};
+  const NumberedDataset data(kSize, kDim, 4);
+  const DatasetView& view = data.view;
+  const std::vector<float>&obs = data.obs, &next = data.next, &reward = data.reward,
+        &mask = data.mask;
+  const std::vector<std::int32_t>& action = data.action;
   const std::uint64_t seeds[kReplicas] = {7, 8};
   auto draw = [&](std::int64_t iteration, std::uint32_t stream) {
     std::vector<float> pair(kReplicas * 2 * kBatch * kDim), r(kReplicas * kBatch),
@@ -101,19 +115,8 @@ TEST(CpuBackend, SamplerIsDeterministicAndGathersWholeTransitions) {
 TEST(CpuBackend, SamplingSeveralStreamsPlacesEachStreamsBatch) {
   auto backend = make_cpu_backend(1);
   constexpr int kSize = 97, kDim = 3, kBatch = 5, kReplicas = 2, kStreams = 3;
-  std::vector<float> obs(kSize * kDim), next(kSize * kDim), reward(kSize), mask(kSize);
-  std::vector<std::int32_t> action(kSize);
-  for (int i = 0; i < kSize; ++i) {
-    for (int k = 0; k < kDim; ++k) {
-      obs[i * kDim + k] = static_cast<float>(i * 10 + k);
-      next[i * kDim + k] = static_cast<float>(-i * 10 - k);
-    }
-    reward[i] = 0.25f * static_cast<float>(i);
-    mask[i] = static_cast<float>(i % 2);
-    action[i] = i % 3;
-  }
-  const DatasetView view{kSize,         kDim,          obs.data(), next.data(),
-                         action.data(), reward.data(), mask.data()};
+  const NumberedDataset data(kSize, kDim, 3);
+  const DatasetView& view = data.view;
   const std::uint64_t seeds[kReplicas] = {11, 12};
   const std::int64_t iteration = 9;
   const std::size_t block = std::size_t(kBatch) * kDim;
