@@ -4,7 +4,8 @@
 # the PyTorch reference (bench/device_run.sh), the CPU-vs-CUDA training comparison
 # (bench/compare_backends.sh), then the paper runs (bench/paper_runs.sh) with the time left.
 # The paper runs' datasets are built on the CPU cores while the benchmarks run (that does not
-# touch the GPU). Results go to $OUT.
+# touch the GPU). Results go to $OUT; the paper runs and the small logs also as paper.tgz and
+# logs.tgz there, since the device call brings back only so many files.
 #
 #   OUT=dir bench/device_full.sh [BUDGET_S=570]
 #
@@ -15,6 +16,7 @@ cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
 budget=${1:-570}
 mkdir -p "$out"
+OUT_ABS=$(cd "$out" && pwd)
 t0=$(date +%s)
 paper=/tmp/gladius-paper
 export LD_LIBRARY_PATH="$PWD/build-device/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
@@ -41,18 +43,13 @@ if [ "${PAPER:-1}" != 0 ]; then
     PHASE=train bash bench/paper_runs.sh build-device/gladius "$paper" cuda "$left" \
       >"$out/paper_train.log" 2>&1
     tail -14 "$out/paper_train.log"
-    mkdir -p "$out/paper"
-    cp "$paper/summary.md" "$out/paper/" 2>/dev/null
-    for dir in "$paper"/*/; do
-      env=$(basename "$dir")
-      mkdir -p "$out/paper/$env"
-      cp "$dir"/*.log "$out/paper/$env/" 2>/dev/null
-      for run in "$dir"/*/metrics.csv; do
-        [ -f "$run" ] && cp "$run" "$out/paper/$env/$(basename "$(dirname "$run")").csv"
-      done
-    done
+    # One archive: the device call brings back only so many files.
+    (cd "$paper" && tar czf "$OUT_ABS/paper.tgz" summary.md ./*/*.log ./*/*/metrics.csv 2>/dev/null)
   else
     echo "paper runs: no time left ($left s)"
   fi
 fi
+# The many small logs as one archive too (PyTorch's JSON lines, the sanitizer logs, ...).
+(cd "$OUT_ABS" && tar czf logs.tgz --exclude=logs.tgz --exclude=paper.tgz ./*.log ./*.jsonl ./*.err \
+  ./*.txt 2>/dev/null)
 echo "done after $(($(date +%s) - t0)) s"

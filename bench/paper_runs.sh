@@ -7,10 +7,12 @@
 #
 #   bench/paper_runs.sh GLADIUS_BINARY OUT_DIR [BACKEND=cuda] [TIME_LIMIT_S=400]
 #
+# TIME_LIMIT_S bounds the whole training phase.
+#
 # The datasets are built side by side (CPU only). Training takes one environment at a time, its
 # three algorithms side by side on the device (the wall times are those of 3 concurrent runs,
-# not of one run alone). A run still going at TIME_LIMIT_S is stopped and reported with the
-# iterations it reached.
+# not of one run alone). A run still going at its environment's share of TIME_LIMIT_S is
+# stopped and reported with the iterations it reached.
 # Environment: ITERS (iterations, default the paper's per environment), EVAL_EVERY (default
 # 1000), TRANSITIONS (behaviour-policy transitions; default the paper's 700k, plus 300k random),
 # PHASE (data: only the policies and datasets, which need no GPU; train: only the training, on
@@ -37,9 +39,9 @@ make_data() {
 }
 
 train_env() {
-  local env=$1 dir=$out/$1
+  local env=$1 dir=$out/$1 env_limit=$2
   for algo in "${algos[@]}"; do
-    timeout "$limit" "$gladius" train --algo "$algo" --dataset "$dir/data" --env "$env" \
+    timeout "$env_limit" "$gladius" train --algo "$algo" --dataset "$dir/data" --env "$env" \
       --backend "$backend" --seeds 5 --eval-every "${EVAL_EVERY:-1000}" --eval-episodes 10 \
       --log-every "${EVAL_EVERY:-1000}" ${ITERS:+--iters $ITERS} \
       --out "$dir/$algo" --force >"$dir/$algo.log" 2>&1 &
@@ -54,7 +56,14 @@ if [ "$phase" != train ]; then
   echo "datasets done in $(($(date +%s) - start)) s"
 fi
 [ "$phase" = data ] && exit 0
-for env in "${envs[@]}"; do train_env "$env"; done  # one environment's three runs at a time
+# One environment's three runs at a time; each environment gets an equal share of what is left
+# of the time limit.
+deadline=$(($(date +%s) + limit))
+remaining_envs=${#envs[@]}
+for env in "${envs[@]}"; do
+  train_env "$env" $(((deadline - $(date +%s)) / remaining_envs))
+  remaining_envs=$((remaining_envs - 1))
+done
 echo "training done in $(($(date +%s) - start)) s"
 
 python3 - "$out" "${envs[@]}" <<'PY'
