@@ -21,14 +21,9 @@ std::vector<EvaluationSummary> evaluate_replicas(Backend& backend, const Trainer
                                                  const std::string& env, QPolicyKind kind,
                                                  int episodes, std::uint64_t eval_seed) {
   const int R = trainer.replicas();
-  std::vector<float> q_params;
   std::vector<float> lambdas;
-  for (int r = 0; r < R; ++r) {
-    const ReplicaState state = trainer.state(r);
-    q_params.insert(q_params.end(), state.q_params.begin(), state.q_params.end());
-    lambdas.push_back(config.replicas[static_cast<std::size_t>(r)].lambda);
-  }
-  const auto policy = make_replica_q_policy(backend, trainer.q_layout(), q_params, kind,
+  for (const ReplicaConfig& rc : config.replicas) lambdas.push_back(rc.lambda);
+  const auto policy = make_replica_q_policy(backend, trainer.q_layout(), trainer.q_params(), kind,
                                             std::move(lambdas), episodes);
   return evaluate_replica_policies(env, *policy, R, episodes, eval_seed);
 }

@@ -71,8 +71,7 @@ struct CqlTrainer::Buffers {
   DeviceArray<StepSize> step_size;
   DeviceArray<std::uint64_t> sampler_seeds;
   DeviceArray<std::int64_t> counters;
-  DeviceArray<float> obs_pair, batch_reward, batch_mask;
-  DeviceArray<std::int32_t> batch_action;
+  SampledBatches batches;  // one stream
   // hidden: the activations of Q on s (for the backward); next_hidden: scratch of the two
   // forwards on s', which need no backward.
   DeviceArray<float> hidden, next_hidden, q_s, q_next, q_target_next, grad_q;
@@ -92,7 +91,6 @@ CqlTrainer::CqlTrainer(Backend& backend, const Dataset& data, CqlConfig config)
   const OffGladiusConfig& c = config_.common;
   const int R = replicas();
   const std::size_t B = static_cast<std::size_t>(c.batch);
-  const std::size_t d = static_cast<std::size_t>(data.obs_dim);
   const std::size_t A = static_cast<std::size_t>(num_actions_);
 
   const std::size_t qs = q_layout_.stride() * static_cast<std::size_t>(R);
@@ -103,27 +101,21 @@ CqlTrainer::CqlTrainer(Backend& backend, const Dataset& data, CqlConfig config)
   b.target_params = backend_.allocate_array<float>(qs);
   std::vector<float> init(qs);
   std::vector<StepSize> lr(static_cast<std::size_t>(R));
-  std::vector<std::uint64_t> seeds(static_cast<std::size_t>(R));
   for (int r = 0; r < R; ++r) {
     const ReplicaConfig& rc = c.replicas[static_cast<std::size_t>(r)];
     orthogonal_init(q_layout_, derive_seed(rc.seed, kFirstNetworkInitStream), c.init_gain,
                     init.data() + static_cast<std::size_t>(r) * q_layout_.stride());
     lr[static_cast<std::size_t>(r)] = StepSize{rc.lr_q, 0.0f, 0, 0};
-    seeds[static_cast<std::size_t>(r)] = derive_seed(rc.seed, kSamplerStream);
   }
   upload(backend_, b.q_params, init);
   upload(backend_, b.target_params, init);
   b.step_size = backend_.allocate_array<StepSize>(static_cast<std::size_t>(R));
-  b.sampler_seeds = backend_.allocate_array<std::uint64_t>(static_cast<std::size_t>(R));
+  b.sampler_seeds = upload_sampler_seeds(backend_, c.replicas);
   upload(backend_, b.step_size, lr);
-  upload(backend_, b.sampler_seeds, seeds);
   b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
 
   const std::size_t rows = static_cast<std::size_t>(R) * B;
-  b.obs_pair = backend_.allocate_array<float>(rows * 2 * d);
-  b.batch_reward = backend_.allocate_array<float>(rows);
-  b.batch_mask = backend_.allocate_array<float>(rows);
-  b.batch_action = backend_.allocate_array<std::int32_t>(rows);
+  b.batches = SampledBatches(backend_, R, c.batch, data.obs_dim);
   const std::size_t hidden = std::max<std::size_t>(1, rows * q_layout_.hidden_total());
   b.hidden = backend_.allocate_array<float>(hidden);
   b.next_hidden = backend_.allocate_array<float>(hidden);
@@ -141,14 +133,13 @@ void CqlTrainer::iteration_body() {
   Buffers& b = *buffers_;
   const OffGladiusConfig& c = config_.common;
   const int R = replicas(), B = c.batch, d = q_layout_.spec().input_dim;
-  const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
-  const float* next_obs = b.obs_pair.data() + static_cast<std::size_t>(B) * d;
-  backend_.sample_transitions(
-      b.data.view,
-      SampleArgs{R, B, b.sampler_seeds.data(), b.counters.data() + kIteration, 0, b.obs_pair.data(),
-                 b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
-  backend_.mlp_forward(q_layout_, R, B, b.q_params.data(), b.obs_pair.data(), pair_stride,
-                       b.hidden.data(), b.q_s.data());
+  const std::size_t pair_stride = b.batches.pair_stride;
+  const float* obs = b.batches.obs(0);
+  const float* next_obs = obs + static_cast<std::size_t>(B) * d;
+  b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), b.counters.data() + kIteration,
+                   0);
+  backend_.mlp_forward(q_layout_, R, B, b.q_params.data(), obs, pair_stride, b.hidden.data(),
+                       b.q_s.data());
   backend_.mlp_forward(q_layout_, R, B, b.q_params.data(), next_obs, pair_stride,
                        b.next_hidden.data(), b.q_next.data());
   backend_.mlp_forward(q_layout_, R, B, b.target_params.data(), next_obs, pair_stride,
@@ -162,14 +153,14 @@ void CqlTrainer::iteration_body() {
   loss.q = b.q_s.data();
   loss.q_next = b.q_next.data();
   loss.q_target_next = b.q_target_next.data();
-  loss.action = b.batch_action.data();
-  loss.reward = b.batch_reward.data();
-  loss.mask = b.batch_mask.data();
+  loss.action = b.batches.actions(0);
+  loss.reward = b.batches.rewards(0);
+  loss.mask = b.batches.masks(0);
   loss.grad_q = b.grad_q.data();
   loss.metrics = b.metrics.data();
   backend_.cql_loss(loss);
-  backend_.mlp_backward(q_layout_, R, B, b.q_params.data(), b.obs_pair.data(), pair_stride,
-                        b.hidden.data(), b.grad_q.data(), b.q_grads.data(), nullptr);
+  backend_.mlp_backward(q_layout_, R, B, b.q_params.data(), obs, pair_stride, b.hidden.data(),
+                        b.grad_q.data(), b.q_grads.data(), nullptr);
   backend_.adam_step(AdamArgs{R, q_layout_.stride(), b.q_params.data(), b.q_grads.data(),
                               b.q_m.data(), b.q_v.data(), b.step_size.data(), c.adam,
                               b.counters.data() + kQStep, b.counters.data() + kIteration});
@@ -196,6 +187,12 @@ void CqlTrainer::train(std::int64_t n) {
 
 TrainingMetrics CqlTrainer::read_metrics() {
   return read_and_reset_metrics(backend_, buffers_->metrics.data(), replicas(), iteration_);
+}
+
+std::vector<float> CqlTrainer::q_params() const {
+  const Buffers& b = *buffers_;
+  return download(backend_, b.q_params.data(),
+                  q_layout_.stride() * static_cast<std::size_t>(replicas()));
 }
 
 ReplicaState CqlTrainer::state(int replica) const {

@@ -33,9 +33,8 @@ struct OffGladiusTrainer::Buffers {
   DeviceArray<float> lambda;
   DeviceArray<std::uint64_t> sampler_seeds;
   DeviceArray<std::int64_t> counters;
-  // The iteration's xi_steps + 1 batches (SampleArgs layout) and their activations.
-  DeviceArray<float> obs_pair, batch_reward, batch_mask;
-  DeviceArray<std::int32_t> batch_action;
+  // The iteration's xi_steps + 1 batches (streams 0 .. xi_steps) and their activations.
+  SampledBatches batches;
   DeviceArray<float> q_next_hidden, q_next;  // Q on the s' rows of every xi-step batch
   DeviceArray<float> q_hidden, q_out, grad_q;
   DeviceArray<float> xi_hidden, xi_out, grad_xi;
@@ -55,7 +54,6 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   b.data = upload_training_dataset(backend_, data);
   const int R = replicas();
   const std::size_t B = static_cast<std::size_t>(config_.batch);
-  const std::size_t d = static_cast<std::size_t>(data.obs_dim);
   const std::size_t A = static_cast<std::size_t>(num_actions_);
 
   const std::size_t qs = q_layout_.stride() * R, xs = xi_layout_.stride() * R;
@@ -70,7 +68,6 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
 
   std::vector<float> q_init(qs), xi_init(xs), lambda(R);
   std::vector<StepSize> q_lr(R), xi_lr(R);
-  std::vector<std::uint64_t> seeds(R);
   const int inverse_time = config_.schedule == StepSchedule::kInverseTime ? 1 : 0;
   for (int r = 0; r < R; ++r) {
     const ReplicaConfig& rc = config_.replicas[r];
@@ -81,25 +78,20 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
     q_lr[r] = StepSize{rc.lr_q, config_.schedule_c2, inverse_time, 0};
     xi_lr[r] = StepSize{rc.lr_xi, config_.schedule_c2, inverse_time, 0};
     lambda[r] = rc.lambda;
-    seeds[r] = derive_seed(rc.seed, kSamplerStream);
   }
   upload(backend_, b.q_params, q_init);
   upload(backend_, b.xi_params, xi_init);
   b.q_step_size = backend_.allocate_array<StepSize>(R);
   b.xi_step_size = backend_.allocate_array<StepSize>(R);
   b.lambda = backend_.allocate_array<float>(R);
-  b.sampler_seeds = backend_.allocate_array<std::uint64_t>(R);
+  b.sampler_seeds = upload_sampler_seeds(backend_, config_.replicas);
   upload(backend_, b.q_step_size, q_lr);
   upload(backend_, b.xi_step_size, xi_lr);
   upload(backend_, b.lambda, lambda);
-  upload(backend_, b.sampler_seeds, seeds);
   b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
 
-  const std::size_t S = batches_per_iteration(), K = S - 1;
-  b.obs_pair = backend_.allocate_array<float>(R * 2 * S * B * d);
-  b.batch_reward = backend_.allocate_array<float>(S * R * B);
-  b.batch_mask = backend_.allocate_array<float>(S * R * B);
-  b.batch_action = backend_.allocate_array<std::int32_t>(S * R * B);
+  const std::size_t K = static_cast<std::size_t>(config_.xi_steps);
+  b.batches = SampledBatches(backend_, R, config_.batch, data.obs_dim, batches_per_iteration());
   if (K > 0) {
     b.q_next_hidden = backend_.allocate_array<float>(
         std::max<std::size_t>(1, R * K * B * q_layout_.hidden_total()));
@@ -121,40 +113,26 @@ int OffGladiusTrainer::batches_per_iteration() const {
   return config_.xi_steps + 1;
 }
 
-std::size_t OffGladiusTrainer::pair_stride() const {
-  return static_cast<std::size_t>(2) * batches_per_iteration() * config_.batch *
-         q_layout_.spec().input_dim;
-}
-
 void OffGladiusTrainer::sample_batches() {
   Buffers& b = *buffers_;
-  SampleArgs sample{replicas(),
-                    config_.batch,
-                    b.sampler_seeds.data(),
-                    b.counters.data() + kIteration,
-                    0,
-                    b.obs_pair.data(),
-                    b.batch_action.data(),
-                    b.batch_reward.data(),
-                    b.batch_mask.data()};
-  sample.streams = batches_per_iteration();
-  backend_.sample_transitions(b.data.view, sample);
+  b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), b.counters.data() + kIteration,
+                   0);
   // Q is frozen during the xi steps: V(s') of all of them needs one forward, on the s' rows of
   // streams 0 .. xi_steps - 1, which start at row (S + 1) B (SampleArgs layout).
   const int K = config_.xi_steps, B = config_.batch;
   if (K == 0) return;
   const std::size_t first_next_row = static_cast<std::size_t>(batches_per_iteration() + 1) * B;
   backend_.mlp_forward(q_layout_, replicas(), K * B, b.q_params.data(),
-                       b.obs_pair.data() + first_next_row * q_layout_.spec().input_dim,
-                       pair_stride(), b.q_next_hidden.data(), b.q_next.data());
+                       b.batches.obs_pair.data() + first_next_row * q_layout_.spec().input_dim,
+                       b.batches.pair_stride, b.q_next_hidden.data(), b.q_next.data());
 }
 
 void OffGladiusTrainer::ascent_step(int k) {
   Buffers& b = *buffers_;
-  const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
-  const std::size_t rows = static_cast<std::size_t>(B), batch_block = rows * R;
-  const float* s = b.obs_pair.data() + k * rows * d;
-  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), s, pair_stride(), b.xi_hidden.data(),
+  const int R = replicas(), B = config_.batch;
+  const std::size_t rows = static_cast<std::size_t>(B), pair_stride = b.batches.pair_stride;
+  const float* s = b.batches.obs(k);
+  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), s, pair_stride, b.xi_hidden.data(),
                        b.xi_out.data());
   AscentArgs ascent;
   ascent.replicas = R;
@@ -164,12 +142,12 @@ void OffGladiusTrainer::ascent_step(int k) {
   ascent.q_next = b.q_next.data() + k * rows * num_actions_;
   ascent.q_next_replica_stride = static_cast<std::size_t>(config_.xi_steps) * rows * num_actions_;
   ascent.xi = b.xi_out.data();
-  ascent.action = b.batch_action.data() + k * batch_block;
-  ascent.mask = b.batch_mask.data() + k * batch_block;
+  ascent.action = b.batches.actions(k);
+  ascent.mask = b.batches.masks(k);
   ascent.grad_xi = b.grad_xi.data();
   ascent.metrics = b.metrics.data();
   backend_.soft_bellman_ascent(ascent);
-  backend_.mlp_backward(xi_layout_, R, B, b.xi_params.data(), s, pair_stride(), b.xi_hidden.data(),
+  backend_.mlp_backward(xi_layout_, R, B, b.xi_params.data(), s, pair_stride, b.xi_hidden.data(),
                         b.grad_xi.data(), b.xi_grads.data(), nullptr);
   backend_.adam_step(AdamArgs{R, xi_layout_.stride(), b.xi_params.data(), b.xi_grads.data(),
                               b.xi_m.data(), b.xi_v.data(), b.xi_step_size.data(), config_.adam,
@@ -178,16 +156,15 @@ void OffGladiusTrainer::ascent_step(int k) {
 
 void OffGladiusTrainer::descent_step() {
   Buffers& b = *buffers_;
-  const int R = replicas(), B = config_.batch, d = q_layout_.spec().input_dim;
-  const int K = config_.xi_steps;
-  const std::size_t rows = static_cast<std::size_t>(B), batch_block = rows * R;
+  const int R = replicas(), B = config_.batch, K = config_.xi_steps;
+  const std::size_t pair_stride = b.batches.pair_stride;
   // The last stream's [s; s'] rows are contiguous (SampleArgs layout).
-  const float* pair = b.obs_pair.data() + K * rows * d;
-  backend_.mlp_forward(q_layout_, R, 2 * B, b.q_params.data(), pair, pair_stride(),
-                       b.q_hidden.data(), b.q_out.data());
+  const float* pair = b.batches.obs(K);
+  backend_.mlp_forward(q_layout_, R, 2 * B, b.q_params.data(), pair, pair_stride, b.q_hidden.data(),
+                       b.q_out.data());
   // xi is frozen here.
-  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), pair, pair_stride(),
-                       b.xi_hidden.data(), b.xi_out.data());
+  backend_.mlp_forward(xi_layout_, R, B, b.xi_params.data(), pair, pair_stride, b.xi_hidden.data(),
+                       b.xi_out.data());
   DescentArgs descent;
   descent.replicas = R;
   descent.batch = B;
@@ -196,13 +173,13 @@ void OffGladiusTrainer::descent_step() {
   descent.lambda = b.lambda.data();
   descent.q = b.q_out.data();
   descent.xi = b.xi_out.data();
-  descent.action = b.batch_action.data() + K * batch_block;
-  descent.reward = b.batch_reward.data() + K * batch_block;
-  descent.mask = b.batch_mask.data() + K * batch_block;
+  descent.action = b.batches.actions(K);
+  descent.reward = b.batches.rewards(K);
+  descent.mask = b.batches.masks(K);
   descent.grad_q = b.grad_q.data();
   descent.metrics = b.metrics.data();
   backend_.soft_bellman_descent(descent);
-  backend_.mlp_backward(q_layout_, R, 2 * B, b.q_params.data(), pair, pair_stride(),
+  backend_.mlp_backward(q_layout_, R, 2 * B, b.q_params.data(), pair, pair_stride,
                         b.q_hidden.data(), b.grad_q.data(), b.q_grads.data(), nullptr);
   backend_.adam_step(AdamArgs{R, q_layout_.stride(), b.q_params.data(), b.q_grads.data(),
                               b.q_m.data(), b.q_v.data(), b.q_step_size.data(), config_.adam,
@@ -225,6 +202,12 @@ void OffGladiusTrainer::train(std::int64_t n) {
 
 TrainingMetrics OffGladiusTrainer::read_metrics() {
   return read_and_reset_metrics(backend_, buffers_->metrics.data(), replicas(), iteration_);
+}
+
+std::vector<float> OffGladiusTrainer::q_params() const {
+  const Buffers& b = *buffers_;
+  return download(backend_, b.q_params.data(),
+                  q_layout_.stride() * static_cast<std::size_t>(replicas()));
 }
 
 ReplicaState OffGladiusTrainer::state(int replica) const {

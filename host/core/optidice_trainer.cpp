@@ -71,10 +71,8 @@ struct OptiDiceTrainer::Buffers {
   DeviceArray<float> nu_init_grads;
   DeviceArray<std::uint64_t> sampler_seeds;
   DeviceArray<std::int64_t> counters;
-  DeviceArray<float> obs_pair, batch_reward, batch_mask;
-  DeviceArray<std::int32_t> batch_action;
-  DeviceArray<float> init_pair, init_reward, init_mask;
-  DeviceArray<std::int32_t> init_action;
+  SampledBatches batches;          // stream 0, from the dataset
+  SampledBatches initial_batches;  // stream 1, from the episodes' first transitions
   DeviceArray<float> nu_hidden, nu_out, grad_nu, nu_init_hidden, nu_init_out, grad_nu_init;
   DeviceArray<float> w_hidden, e_out, grad_e, policy_hidden, logits, grad_logits;
   DeviceArray<float> metrics;
@@ -93,7 +91,6 @@ OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDice
   const OffGladiusConfig& c = config_.common;
   const int R = replicas();
   const std::size_t B = static_cast<std::size_t>(c.batch);
-  const std::size_t d = static_cast<std::size_t>(data.obs_dim);
   const std::size_t A = static_cast<std::size_t>(num_actions_);
   const std::size_t n = static_cast<std::size_t>(data.size());
   Buffers& b = *buffers_;
@@ -105,7 +102,6 @@ OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDice
   }
   b.initial = upload_dataset_rows(backend_, data, starts);
 
-  std::vector<std::uint64_t> seeds(static_cast<std::size_t>(R));
   auto make_network = [&](const MlpLayout& layout, std::uint64_t stream, bool w_rate) {
     Network net;
     const std::size_t total = layout.stride() * static_cast<std::size_t>(R);
@@ -131,22 +127,12 @@ OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDice
   b.policy = make_network(policy_layout_, kPolicyInitStream, false);
   b.nu_init_grads =
       backend_.allocate_array<float>(nu_layout_.stride() * static_cast<std::size_t>(R));
-  for (int r = 0; r < R; ++r)
-    seeds[static_cast<std::size_t>(r)] =
-        derive_seed(c.replicas[static_cast<std::size_t>(r)].seed, kSamplerStream);
-  b.sampler_seeds = backend_.allocate_array<std::uint64_t>(static_cast<std::size_t>(R));
-  upload(backend_, b.sampler_seeds, seeds);
+  b.sampler_seeds = upload_sampler_seeds(backend_, c.replicas);
   b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
 
   const std::size_t rows = static_cast<std::size_t>(R) * B;
-  b.obs_pair = backend_.allocate_array<float>(rows * 2 * d);
-  b.batch_reward = backend_.allocate_array<float>(rows);
-  b.batch_mask = backend_.allocate_array<float>(rows);
-  b.batch_action = backend_.allocate_array<std::int32_t>(rows);
-  b.init_pair = backend_.allocate_array<float>(rows * 2 * d);
-  b.init_reward = backend_.allocate_array<float>(rows);
-  b.init_mask = backend_.allocate_array<float>(rows);
-  b.init_action = backend_.allocate_array<std::int32_t>(rows);
+  b.batches = SampledBatches(backend_, R, c.batch, data.obs_dim);
+  b.initial_batches = SampledBatches(backend_, R, c.batch, data.obs_dim);
   auto hidden = [&](const MlpLayout& layout, std::size_t r) {
     return backend_.allocate_array<float>(std::max<std::size_t>(1, r * layout.hidden_total()));
   };
@@ -171,22 +157,20 @@ OptiDiceTrainer::~OptiDiceTrainer() = default;
 void OptiDiceTrainer::iteration_body() {
   Buffers& b = *buffers_;
   const OffGladiusConfig& c = config_.common;
-  const int R = replicas(), B = c.batch, d = nu_layout_.spec().input_dim;
-  const std::size_t pair_stride = static_cast<std::size_t>(2) * B * d;
+  const int R = replicas(), B = c.batch;
+  const std::size_t pair_stride = b.batches.pair_stride;
   const std::int64_t* iteration = b.counters.data() + kIteration;
-  backend_.sample_transitions(
-      b.data.view, SampleArgs{R, B, b.sampler_seeds.data(), iteration, 0, b.obs_pair.data(),
-                              b.batch_action.data(), b.batch_reward.data(), b.batch_mask.data()});
-  backend_.sample_transitions(
-      b.initial.view, SampleArgs{R, B, b.sampler_seeds.data(), iteration, 1, b.init_pair.data(),
-                                 b.init_action.data(), b.init_reward.data(), b.init_mask.data()});
-  backend_.mlp_forward(nu_layout_, R, 2 * B, b.nu.params.data(), b.obs_pair.data(), pair_stride,
+  b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), iteration, 0);
+  b.initial_batches.sample(backend_, b.initial.view, b.sampler_seeds.data(), iteration, 1);
+  const float* obs = b.batches.obs(0);
+  const float* init_obs = b.initial_batches.obs(0);
+  backend_.mlp_forward(nu_layout_, R, 2 * B, b.nu.params.data(), obs, pair_stride,
                        b.nu_hidden.data(), b.nu_out.data());
-  backend_.mlp_forward(nu_layout_, R, B, b.nu.params.data(), b.init_pair.data(), pair_stride,
+  backend_.mlp_forward(nu_layout_, R, B, b.nu.params.data(), init_obs, pair_stride,
                        b.nu_init_hidden.data(), b.nu_init_out.data());
-  backend_.mlp_forward(w_layout_, R, B, b.w.params.data(), b.obs_pair.data(), pair_stride,
-                       b.w_hidden.data(), b.e_out.data());
-  backend_.mlp_forward(policy_layout_, R, B, b.policy.params.data(), b.obs_pair.data(), pair_stride,
+  backend_.mlp_forward(w_layout_, R, B, b.w.params.data(), obs, pair_stride, b.w_hidden.data(),
+                       b.e_out.data());
+  backend_.mlp_forward(policy_layout_, R, B, b.policy.params.data(), obs, pair_stride,
                        b.policy_hidden.data(), b.logits.data());
   OptiDiceArgs loss;
   loss.replicas = R;
@@ -198,9 +182,9 @@ void OptiDiceTrainer::iteration_body() {
   loss.nu_init = b.nu_init_out.data();
   loss.e = b.e_out.data();
   loss.logits = b.logits.data();
-  loss.action = b.batch_action.data();
-  loss.reward = b.batch_reward.data();
-  loss.mask = b.batch_mask.data();
+  loss.action = b.batches.actions(0);
+  loss.reward = b.batches.rewards(0);
+  loss.mask = b.batches.masks(0);
   loss.grad_nu = b.grad_nu.data();
   loss.grad_nu_init = b.grad_nu_init.data();
   loss.grad_e = b.grad_e.data();
@@ -208,17 +192,17 @@ void OptiDiceTrainer::iteration_body() {
   loss.metrics = b.metrics.data();
   backend_.optidice_loss(loss);
 
-  backend_.mlp_backward(nu_layout_, R, 2 * B, b.nu.params.data(), b.obs_pair.data(), pair_stride,
+  backend_.mlp_backward(nu_layout_, R, 2 * B, b.nu.params.data(), obs, pair_stride,
                         b.nu_hidden.data(), b.grad_nu.data(), b.nu.grads.data(), nullptr);
-  backend_.mlp_backward(nu_layout_, R, B, b.nu.params.data(), b.init_pair.data(), pair_stride,
+  backend_.mlp_backward(nu_layout_, R, B, b.nu.params.data(), init_obs, pair_stride,
                         b.nu_init_hidden.data(), b.grad_nu_init.data(), b.nu_init_grads.data(),
                         nullptr);
   backend_.add_to(b.nu.grads.data(), b.nu_init_grads.data(), b.nu.grads.size());
-  backend_.mlp_backward(w_layout_, R, B, b.w.params.data(), b.obs_pair.data(), pair_stride,
-                        b.w_hidden.data(), b.grad_e.data(), b.w.grads.data(), nullptr);
-  backend_.mlp_backward(policy_layout_, R, B, b.policy.params.data(), b.obs_pair.data(),
-                        pair_stride, b.policy_hidden.data(), b.grad_logits.data(),
-                        b.policy.grads.data(), nullptr);
+  backend_.mlp_backward(w_layout_, R, B, b.w.params.data(), obs, pair_stride, b.w_hidden.data(),
+                        b.grad_e.data(), b.w.grads.data(), nullptr);
+  backend_.mlp_backward(policy_layout_, R, B, b.policy.params.data(), obs, pair_stride,
+                        b.policy_hidden.data(), b.grad_logits.data(), b.policy.grads.data(),
+                        nullptr);
   auto adam = [&](const MlpLayout& layout, Network& net, Counter step) {
     backend_.adam_step(AdamArgs{R, layout.stride(), net.params.data(), net.grads.data(),
                                 net.m.data(), net.v.data(), net.step_size.data(), c.adam,
@@ -239,6 +223,12 @@ void OptiDiceTrainer::train(std::int64_t n) {
 
 TrainingMetrics OptiDiceTrainer::read_metrics() {
   return read_and_reset_metrics(backend_, buffers_->metrics.data(), replicas(), iteration_);
+}
+
+std::vector<float> OptiDiceTrainer::q_params() const {
+  const Buffers& b = *buffers_;
+  return download(backend_, b.policy.params.data(),
+                  policy_layout_.stride() * static_cast<std::size_t>(replicas()));
 }
 
 ReplicaState OptiDiceTrainer::state(int replica) const {

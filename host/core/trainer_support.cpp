@@ -72,6 +72,37 @@ DeviceDataset upload_dataset_rows(Backend& backend, const Dataset& data,
   return out;
 }
 
+DeviceArray<std::uint64_t> upload_sampler_seeds(Backend& backend,
+                                                const std::vector<ReplicaConfig>& replicas) {
+  std::vector<std::uint64_t> seeds;
+  for (const ReplicaConfig& rc : replicas) seeds.push_back(derive_seed(rc.seed, kSamplerStream));
+  DeviceArray<std::uint64_t> out = backend.allocate_array<std::uint64_t>(seeds.size());
+  upload(backend, out, seeds);
+  return out;
+}
+
+SampledBatches::SampledBatches(Backend& backend, int replicas_, int batch_, int obs_dim,
+                               int streams_)
+    : replicas(replicas_),
+      batch(batch_),
+      streams(streams_),
+      pair_stride(std::size_t(2) * streams_ * batch_ * obs_dim),
+      obs_dim_(obs_dim) {
+  const std::size_t rows = std::size_t(streams_) * replicas_ * batch_;
+  obs_pair = backend.allocate_array<float>(rows * 2 * obs_dim);
+  reward = backend.allocate_array<float>(rows);
+  mask = backend.allocate_array<float>(rows);
+  action = backend.allocate_array<std::int32_t>(rows);
+}
+
+void SampledBatches::sample(Backend& backend, const DatasetView& data, const std::uint64_t* seeds,
+                            const std::int64_t* iteration, std::uint32_t first_stream) {
+  SampleArgs args{replicas,        batch,         seeds,         iteration,  first_stream,
+                  obs_pair.data(), action.data(), reward.data(), mask.data()};
+  args.streams = streams;
+  backend.sample_transitions(data, args);
+}
+
 TrainingMetrics read_and_reset_metrics(Backend& backend, float* metrics, int replicas,
                                        std::int64_t iteration) {
   const std::size_t count = static_cast<std::size_t>(replicas) * kNumMetrics;

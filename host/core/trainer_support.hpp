@@ -9,6 +9,7 @@
 
 #include "gladius/backend.hpp"
 #include "gladius/dataset.hpp"
+#include "gladius/off_gladius_config.hpp"
 #include "gladius/off_gladius_trainer.hpp"
 
 namespace gladius {
@@ -46,6 +47,38 @@ DeviceDataset upload_training_dataset(Backend& backend, const Dataset& data);
 // Uploads the rows `rows` of `data`, in that order.
 DeviceDataset upload_dataset_rows(Backend& backend, const Dataset& data,
                                   const std::vector<std::size_t>& rows);
+
+// Each replica's sampler key, derive_seed(seed, kSamplerStream), resident on the backend.
+DeviceArray<std::uint64_t> upload_sampler_seeds(Backend& backend,
+                                                const std::vector<ReplicaConfig>& replicas);
+
+// The batches a trainer draws per iteration, in the layout of SampleArgs: per replica 2 S B
+// observation rows (S = streams), and S x R x B actions, rewards and masks.
+struct SampledBatches {
+  DeviceArray<float> obs_pair, reward, mask;
+  DeviceArray<std::int32_t> action;
+  int replicas = 0;
+  int batch = 0;
+  int streams = 1;
+  std::size_t pair_stride = 0;  // obs_pair floats from one replica to the next
+
+  SampledBatches() = default;
+  SampledBatches(Backend& backend, int replicas, int batch, int obs_dim, int streams = 1);
+
+  // Draws Philox streams first_stream .. first_stream + streams - 1 from `data`.
+  void sample(Backend& backend, const DatasetView& data, const std::uint64_t* seeds,
+              const std::int64_t* iteration, std::uint32_t first_stream);
+  // Stream j's s rows (its s' rows follow for the last stream; see SampleArgs).
+  const float* obs(int j) const { return obs_pair.data() + std::size_t(j) * batch * obs_dim_; }
+  // Stream j's actions, rewards and masks of replica 0 (replica r follows at r B).
+  const std::int32_t* actions(int j) const { return action.data() + meta_offset(j); }
+  const float* rewards(int j) const { return reward.data() + meta_offset(j); }
+  const float* masks(int j) const { return mask.data() + meta_offset(j); }
+
+ private:
+  std::size_t meta_offset(int j) const { return std::size_t(j) * replicas * batch; }
+  int obs_dim_ = 0;
+};
 
 // A key for Backend::repeat() that no other trainer uses: a captured iteration bakes in its
 // trainer's buffers, so two trainers must never share one.

@@ -48,6 +48,13 @@ void require_actions(const char* operation, int actions) {
                                 std::to_string(actions) + ")");
 }
 
+// The shape every loss kernel takes: R replicas of `batch` transitions over `actions` actions.
+void require_loss_shape(const char* operation, int replicas, int batch, int actions) {
+  require_replicas(operation, replicas);
+  require_positive(operation, "batch", batch);
+  require_actions(operation, actions);
+}
+
 void require_fused_width(const char* operation, const char* name, int width) {
   if (width <= 0 || width > kernels::kMaxFusedWidth)
     bad_argument(operation, std::string(name) + " must be in [1, " +
@@ -230,9 +237,7 @@ void CudaBackend::mlp_backward(const MlpLayout& layout, int replicas, int rows, 
 
 void CudaBackend::soft_bellman_descent(const DescentArgs& args) {
   constexpr const char* op = "soft_bellman_descent";
-  require_replicas(op, args.replicas);
-  require_positive(op, "batch", args.batch);
-  require_actions(op, args.actions);
+  require_loss_shape(op, args.replicas, args.batch, args.actions);
   require_pointer(op, "lambda", args.lambda);
   require_pointer(op, "q", args.q);
   require_pointer(op, "xi", args.xi);
@@ -246,9 +251,7 @@ void CudaBackend::soft_bellman_descent(const DescentArgs& args) {
 
 void CudaBackend::soft_bellman_ascent(const AscentArgs& args) {
   constexpr const char* op = "soft_bellman_ascent";
-  require_replicas(op, args.replicas);
-  require_positive(op, "batch", args.batch);
-  require_actions(op, args.actions);
+  require_loss_shape(op, args.replicas, args.batch, args.actions);
   require_pointer(op, "lambda", args.lambda);
   require_pointer(op, "q_next", args.q_next);
   require_pointer(op, "xi", args.xi);
@@ -266,9 +269,7 @@ void CudaBackend::soft_bellman_ascent(const AscentArgs& args) {
 
 void CudaBackend::cql_loss(const CqlArgs& args) {
   constexpr const char* op = "cql_loss";
-  require_replicas(op, args.replicas);
-  require_positive(op, "batch", args.batch);
-  require_actions(op, args.actions);
+  require_loss_shape(op, args.replicas, args.batch, args.actions);
   require_pointer(op, "q", args.q);
   require_pointer(op, "q_next", args.q_next);
   require_pointer(op, "q_target_next", args.q_target_next);
@@ -282,9 +283,7 @@ void CudaBackend::cql_loss(const CqlArgs& args) {
 
 void CudaBackend::optidice_loss(const OptiDiceArgs& args) {
   constexpr const char* op = "optidice_loss";
-  require_replicas(op, args.replicas);
-  require_positive(op, "batch", args.batch);
-  require_actions(op, args.actions);
+  require_loss_shape(op, args.replicas, args.batch, args.actions);
   require_pointer(op, "nu", args.nu);
   require_pointer(op, "nu_init", args.nu_init);
   require_pointer(op, "e", args.e);

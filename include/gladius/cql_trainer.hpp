@@ -58,6 +58,9 @@ class CqlTrainer {
   // q_* hold the Q network and its Adam state; xi_params the target network (its xi_adam_*
   // are zeros), so a checkpoint keeps the Off-GLADIUS layout.
   ReplicaState state(int replica) const;
+  // Every replica's acting network (R x q_layout().stride() floats), in one copy: what an
+  // evaluation needs, without the rest of state().
+  std::vector<float> q_params() const;
   void restore(int replica, const ReplicaState& state);
   void set_iteration(std::int64_t iteration);
 

@@ -48,6 +48,9 @@ class OffGladiusTrainer {
   int replicas() const { return static_cast<int>(config_.replicas.size()); }
 
   ReplicaState state(int replica) const;
+  // Every replica's acting network (R x q_layout().stride() floats), in one copy: what an
+  // evaluation needs, without the rest of state().
+  std::vector<float> q_params() const;
   // Restores a replica (e.g. from a checkpoint); `iteration` is where training resumes.
   void restore(int replica, const ReplicaState& state);
   void set_iteration(std::int64_t iteration);
@@ -64,8 +67,6 @@ class OffGladiusTrainer {
   void ascent_step(int k);
   void descent_step();
   int batches_per_iteration() const;
-  // Floats from one replica's block of sampled observations to the next.
-  std::size_t pair_stride() const;
 
   Backend& backend_;
   OffGladiusConfig config_;

@@ -59,6 +59,9 @@ class OptiDiceTrainer {
   // q_* hold the policy network and its Adam state, xi_* the nu network's. The w network is
   // not part of it, so a checkpoint evaluates but does not resume OptiDICE training.
   ReplicaState state(int replica) const;
+  // Every replica's acting network (R x q_layout().stride() floats), in one copy: what an
+  // evaluation needs, without the rest of state().
+  std::vector<float> q_params() const;
 
   // Policy logits of one replica for `rows` observations (host arrays).
   std::vector<float> evaluate_q(int replica, const std::vector<float>& obs, int rows) const;
