@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # Everything one GPU-machine call should do, in the order of its importance, within a wall-time
 # budget (the machine's per-call limit): the GPU tests, compute-sanitizer, the benchmarks and
-# the PyTorch reference (bench/device_run.sh), the CPU-vs-CUDA training comparison
-# (bench/compare_backends.sh), then the paper runs (bench/paper_runs.sh) with the time left.
+# the PyTorch reference (bench/device_run.sh), an Nsight Compute profile of one iteration
+# (bench/device_profile.sh), the CPU-vs-CUDA training comparison (bench/compare_backends.sh),
+# then the paper runs (bench/paper_runs.sh) with the time left.
 # The paper runs' datasets are built on the CPU cores while the benchmarks run (that does not
 # touch the GPU). Results go to $OUT; the paper runs and the small logs also as paper.tgz and
 # logs.tgz there, since the device call brings back only so many files.
 #
 #   OUT=dir bench/device_full.sh [BUDGET_S=570]
 #
-# Environment: as bench/device_run.sh, plus COMPARE_ITERS (default 400) and PAPER (set to 0:
-# no paper runs).
+# Environment: as bench/device_run.sh, plus COMPARE_ITERS (default 400), PROFILE (set to 0: no
+# Nsight Compute profile, bench/device_profile.sh) and PAPER (set to 0: no paper runs).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
@@ -30,6 +31,12 @@ OUT=$out bash bench/device_run.sh >"$out/device_run.log" 2>&1
 echo "device_run exit $? after $(($(date +%s) - t0)) s"
 grep -E '^\[  (PASSED|FAILED|SKIPPED) |tests ran|compute-sanitizer|ERROR SUMMARY|RACECHECK SUMMARY|exit' \
   "$out/device_run.log" | head -30
+
+if [ "${PROFILE:-1}" != 0 ]; then
+  OUT=$out timeout 120 bash bench/device_profile.sh >"$out/profile.log" 2>&1
+  echo "profile exit $? after $(($(date +%s) - t0)) s"
+  tail -30 "$out/profile.log"
+fi
 
 timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \
   "${COMPARE_ITERS:-400}" >"$out/compare.log" 2>&1
