@@ -5,7 +5,7 @@
 # The benchmark replays the captured graph; ncu profiles each graph node as one launch, so
 # skipping the warm-up launches and counting one iteration's nodes profiles one iteration.
 #
-#   OUT=dir bench/device_profile.sh [BENCH_CASE=2/1] [SKIP=1400] [COUNT=70]
+#   OUT=dir bench/device_profile.sh [BENCH_CASE=2/1] [SKIP=1000] [COUNT=50]
 #
 # Clocks are left as they are (--clock-control none): the card is shared.
 set -uo pipefail
@@ -18,7 +18,7 @@ if [ -z "$ncu" ] || [ ! -x "$ncu" ]; then
   echo "ncu not found: no profile" | tee "$out/ncu_skipped.txt"
   exit 0
 fi
-"$ncu" --clock-control none --launch-skip "${3:-1400}" --launch-count "${4:-70}" \
+"$ncu" --clock-control none --launch-skip "${3:-1000}" --launch-count "${4:-50}" \
   --section SpeedOfLight --section Occupancy --section LaunchStats --section WarpStateStats \
   --section SchedulerStats --section MemoryWorkloadAnalysis \
   build-device/bench/gladius_gpu_bench --benchmark_filter="BM_OffGladiusIteration/${1:-2/1}/" >"$out/ncu_iteration.txt" 2>&1

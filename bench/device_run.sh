@@ -32,7 +32,7 @@ echo "== GPU tests"
 # compute-sanitizer ships with the CUDA toolkit, which the GPU machine may lack.
 sanitizer=$(command -v compute-sanitizer || ls -d /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1 || true)
 # Small shapes only: the sanitizers slow kernels down by 10-100x. Every kernel is covered.
-filter=${1:-'Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/3:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/4:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/5:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/7:CudaStepKernels.*:CudaBackendTest.BadShapesAreRefused:CudaBaselines.*LossMatchesCpu:CudaBaselines.AddToMatchesCpu'}
+filter=${1:-'Shapes/CudaAscentGradientTest.*/2:Shapes/CudaAscentGradientTest.*/3:CudaAscentGradient.*:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/3:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/4:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/5:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/7:CudaStepKernels.*:CudaBackendTest.BadShapesAreRefused:CudaBaselines.*LossMatchesCpu:CudaBaselines.AddToMatchesCpu'}
 if [ -n "$sanitizer" ] && [ -x "$sanitizer" ]; then
   for tool in memcheck racecheck; do
     echo "== compute-sanitizer --tool $tool"

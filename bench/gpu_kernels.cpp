@@ -191,6 +191,39 @@ void BM_SoftBellmanAscent(benchmark::State& state) {
   time_op(state, f, "ascent", [&] { f.backend->soft_bellman_ascent(a); });
 }
 
+// One xi step's gradient on B rows (forward, ascent loss, backward): the CUDA backend's fused
+// ascent_gradient (state.range(1) = 1) against its three unfused operations (0), which it
+// replaced in the trainer.
+void BM_AscentGradient(benchmark::State& state) {
+  if (!have_device(state)) return;
+  Fixture f(int(state.range(0)));
+  const bool fused = state.range(1) != 0;
+  AscentArgs a;
+  a.replicas = f.R;
+  a.batch = kBatch;
+  a.actions = kActions;
+  a.lambda = f.lambda.data();
+  a.q_next = f.q.data();
+  a.xi = f.xi.data();
+  a.action = f.action.data();
+  a.mask = f.mask.data();
+  a.grad_xi = f.grad_q.data();
+  a.metrics = f.metrics.data();
+  time_op(state, f, fused ? "ascent_gradient" : "ascent_gradient_unfused", [&] {
+    if (fused) {
+      f.backend->ascent_gradient(f.layout, f.params.data(), f.obs_pair.data(), 2 * kBatch * kObs,
+                                 f.hidden.data(), f.xi.data(), a, f.grads.data());
+    } else {
+      f.backend->Backend::ascent_gradient(f.layout, f.params.data(), f.obs_pair.data(),
+                                          2 * kBatch * kObs, f.hidden.data(), f.xi.data(), a,
+                                          f.grads.data());
+    }
+  });
+  const double flops = 6.0 * double(f.layout.num_parameters()) * kBatch * f.R;
+  state.counters["FLOP/s"] =
+      benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_AdamStep(benchmark::State& state) {
   if (!have_device(state)) return;
   Fixture f(int(state.range(0)));
@@ -337,6 +370,11 @@ GLADIUS_REPLICA_BENCH(BM_MlpBackward2B);
 GLADIUS_REPLICA_BENCH(BM_SoftBellmanDescent);
 GLADIUS_REPLICA_BENCH(BM_SoftBellmanAscent);
 GLADIUS_REPLICA_BENCH(BM_AdamStep);
+BENCHMARK(BM_AscentGradient)
+    ->ArgsProduct({{1, 5, 27, 135}, {0, 1}})
+    ->UseManualTime()
+    ->MinTime(0.02)
+    ->Unit(benchmark::kMicrosecond);
 GLADIUS_REPLICA_BENCH(BM_SampleTransitions);
 BENCHMARK(BM_OffGladiusIteration)
     ->ArgsProduct({{0, 1, 2}, {1, 5, 27, 135}})

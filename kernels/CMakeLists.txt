@@ -4,6 +4,7 @@ add_library(gladius_kernels OBJECT
   multiprocessor_count.cu
   mlp_forward.cu
   mlp_backward.cu
+  ascent_gradient.cu
   soft_bellman.cu
   cql.cu
   optidice.cu

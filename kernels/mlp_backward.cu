@@ -12,11 +12,13 @@
 //      register-tiled G^T a over the slice in a fixed order; tiles at input column 0 also sum
 //      db. Partial sums go to the workspace, one parameter block per (replica, slice).
 //   3. weight_grad_reduce_kernel: grad = sum over slices in slice order; padding floats = 0.
+// Launches 2 and 3 are mlp_weight_gradients, which kernels/ascent_gradient.cu shares.
 // No atomics: every sum has one fixed order, and the slicing depends on `rows` only, so a
 // replica's gradient has the same bits whatever the number of replicas beside it.
 #include <algorithm>
 
 #include "kernels/cuda_check.hpp"
+#include "kernels/fused_layer_chain.cuh"
 #include "kernels/kernels.hpp"
 #include "kernels/tile_matmul.cuh"
 #include "kernels/weight_chunk_pipeline.cuh"
@@ -40,75 +42,25 @@ __global__ void __launch_bounds__(kTileThreads)
                              const float* __restrict__ hidden,
                              const float* __restrict__ grad_output, float* __restrict__ delta,
                              float* __restrict__ grad_input) {
-  constexpr int kRpt = kRowsPerThread<kRows>;
   extern __shared__ float4 shared4[];
   FusedTileMemory<kRows> memory(reinterpret_cast<float*>(shared4), shape.max_width);
-  const int act_stride = memory.act_stride;
   float* act = memory.act;            // this layer's input tile
   float* act_next = memory.act_next;  // its output (the next layer's input)
 
-  const int replica = blockIdx.y;
-  const int row0 = blockIdx.x * kRows;
-  const int valid = min(kRows, rows - row0);
-  const int tx = threadIdx.x, ty = threadIdx.y;
-  const float* p = params + replica * shape.stride;
-  const std::size_t cache_base = std::size_t(replica) * rows * shape.hidden_total;
+  const TilePlace place{rows, int(blockIdx.y), int(blockIdx.x) * kRows,
+                        min(kRows, rows - int(blockIdx.x) * kRows)};
+  const float* p = params + place.replica * shape.stride;
   const int last = shape.num_layers - 1;
   const int lowest = grad_input != nullptr ? 0 : 1;
   WeightChunkPipeline<true> weights(shape, p, last, lowest, memory.w_ring, shape.max_width);
   weights.start();
 
   const int out_last = shape.out[last];
-  load_padded_tile<kRows>(act, act_stride,
-                          grad_output + (std::size_t(replica) * rows + row0) * out_last, out_last,
-                          valid);
-
-  for (int l = last; l >= lowest; --l) {
-    const int in = shape.in[l], out = shape.out[l], in_padded = activation_stride(in);
-    float acc[kRpt][kColsPerThread] = {};
-    for (int k0 = 0; k0 < out; k0 += kChunk) {
-      weights.wait();  // also a barrier: act is written
-      chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, out - k0), in, weights.chunk(), acc);
-      weights.release();
-    }
-
-    if (l > 0) {
-      const std::size_t offset =
-          cache_base + std::size_t(rows) * shape.hidden_offset[l - 1] + std::size_t(row0) * in;
-      const float* a = hidden + offset;
-      float* dst = delta + offset;
-#pragma unroll
-      for (int j = 0; j < kColsPerThread; ++j) {
-        const int c = tx + kThreadsX * j;
-        if (c >= in_padded) continue;
-#pragma unroll
-        for (int i = 0; i < kRpt; ++i) {
-          const int n = ty + kThreadsY * i;
-          float v = 0.0f;
-          if (n < valid && c < in) {
-            v = a[n * in + c] > 0.0f ? acc[i][j] : 0.0f;  // relu'(z) = [a > 0]
-            dst[n * in + c] = v;
-          }
-          act_next[n * act_stride + c] = v;
-        }
-      }
-    } else {
-      float* dst = grad_input + (std::size_t(replica) * rows + row0) * in;
-#pragma unroll
-      for (int j = 0; j < kColsPerThread; ++j) {
-        const int c = tx + kThreadsX * j;
-        if (c >= in) continue;
-#pragma unroll
-        for (int i = 0; i < kRpt; ++i) {
-          const int n = ty + kThreadsY * i;
-          if (n < valid) dst[n * in + c] = acc[i][j];
-        }
-      }
-    }
-    float* const consumed = act;
-    act = act_next;
-    act_next = consumed;
-  }
+  load_padded_tile<kRows>(act, memory.act_stride,
+                          grad_output + (std::size_t(place.replica) * rows + place.row0) * out_last,
+                          out_last, place.valid);
+  backward_data_chain<kRows>(shape, place, lowest, weights, act, act_next, memory.act_stride,
+                             hidden, delta, grad_input);
 }
 
 // Where layer l's G (out_l columns) and input activations a (in_l columns) live.
@@ -273,6 +225,15 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
     GLADIUS_CUDA_CHECK_LAUNCH();
   }
 
+  mlp_weight_gradients(shape, replicas, rows, input, input_replica_stride, hidden, delta,
+                       grad_output, grad_params, partial, stream);
+}
+
+void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const float* input,
+                          std::size_t input_replica_stride, const float* hidden, const float* delta,
+                          const float* grad_output, float* grad_params, float* partial,
+                          cudaStream_t stream) {
+  const int layers = shape.num_layers;
   GradSources src{};
   const std::int64_t cache_stride = std::int64_t(rows) * shape.hidden_total;
   src.tile_begin[0] = 0;

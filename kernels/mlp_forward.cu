@@ -10,6 +10,7 @@
 #include <algorithm>
 
 #include "kernels/cuda_check.hpp"
+#include "kernels/fused_layer_chain.cuh"
 #include "kernels/kernels.hpp"
 #include "kernels/tile_matmul.cuh"
 #include "kernels/weight_chunk_pipeline.cuh"
@@ -22,60 +23,25 @@ __global__ void __launch_bounds__(kTileThreads)
     mlp_forward_kernel(MlpShape shape, int rows, const float* __restrict__ params,
                        const float* __restrict__ input, std::size_t input_replica_stride,
                        float* __restrict__ hidden, float* __restrict__ output) {
-  constexpr int kRpt = kRowsPerThread<kRows>;
   extern __shared__ float4 shared4[];
   FusedTileMemory<kRows> memory(reinterpret_cast<float*>(shared4), shape.max_width);
-  const int act_stride = memory.act_stride;
   float* act = memory.act;            // this layer's input tile
   float* act_next = memory.act_next;  // its output (the next layer's input)
 
-  const int replica = blockIdx.y;
-  const int row0 = blockIdx.x * kRows;
-  const int valid = min(kRows, rows - row0);
-  const int tx = threadIdx.x, ty = threadIdx.y;
-  const float* p = params + replica * shape.stride;
+  const TilePlace place{rows, int(blockIdx.y), int(blockIdx.x) * kRows,
+                        min(kRows, rows - int(blockIdx.x) * kRows)};
+  const float* p = params + place.replica * shape.stride;
   WeightChunkPipeline<false> weights(shape, p, 0, shape.num_layers - 1, memory.w_ring,
                                      shape.max_width);
   weights.start();
 
   const int in0 = shape.in[0];
-  load_padded_tile<kRows>(act, act_stride,
-                          input + replica * input_replica_stride + std::size_t(row0) * in0, in0,
-                          valid);
-
-  for (int l = 0; l < shape.num_layers; ++l) {
-    const int in = shape.in[l], out = shape.out[l], out_padded = activation_stride(out);
-    const bool last = l == shape.num_layers - 1;
-    float acc[kRpt][kColsPerThread] = {};
-    for (int k0 = 0; k0 < in; k0 += kChunk) {
-      weights.wait();  // also a barrier: act is written
-      chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, in - k0), out, weights.chunk(), acc);
-      weights.release();
-    }
-
-    float* dst = last ? output + (std::size_t(replica) * rows + row0) * out
-                      : hidden + std::size_t(replica) * rows * shape.hidden_total +
-                            std::size_t(rows) * shape.hidden_offset[l] + std::size_t(row0) * out;
-    const float* bias = p + shape.bias_offset[l];
-#pragma unroll
-    for (int j = 0; j < kColsPerThread; ++j) {
-      const int c = tx + kThreadsX * j;
-      if (c >= out_padded) continue;
-      const bool real = c < out;
-      const float b = real ? bias[c] : 0.0f;
-#pragma unroll
-      for (int i = 0; i < kRpt; ++i) {
-        const int n = ty + kThreadsY * i;
-        float v = real ? acc[i][j] + b : 0.0f;
-        if (!last) v = fmaxf(v, 0.0f);
-        act_next[n * act_stride + c] = v;  // the other buffer: read by no one this layer
-        if (real && n < valid) dst[n * out + c] = v;
-      }
-    }
-    float* const consumed = act;
-    act = act_next;
-    act_next = consumed;
-  }
+  load_padded_tile<kRows>(
+      act, memory.act_stride,
+      input + place.replica * input_replica_stride + std::size_t(place.row0) * in0, in0,
+      place.valid);
+  forward_layer_chain<kRows>(shape, place, p, weights, act, act_next, memory.act_stride, hidden,
+                             output);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@ set(gladius_core_sources
   core/mlp_layout.cpp
   core/orthogonal_init.cpp
   core/device_buffer.cpp
+  core/backend.cpp
   core/backend_factory.cpp
   core/off_gladius_config.cpp
   core/config_json.cpp

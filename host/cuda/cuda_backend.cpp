@@ -55,6 +55,22 @@ void require_loss_shape(const char* operation, int replicas, int batch, int acti
   require_actions(operation, actions);
 }
 
+void require_ascent_args(const char* operation, const AscentArgs& args) {
+  require_loss_shape(operation, args.replicas, args.batch, args.actions);
+  require_pointer(operation, "lambda", args.lambda);
+  require_pointer(operation, "q_next", args.q_next);
+  require_pointer(operation, "xi", args.xi);
+  require_pointer(operation, "action", args.action);
+  require_pointer(operation, "mask", args.mask);
+  require_pointer(operation, "grad_xi", args.grad_xi);
+  require_pointer(operation, "metrics", args.metrics);
+  const std::size_t packed = std::size_t(args.batch) * std::size_t(args.actions);
+  if (args.q_next_replica_stride != 0 && args.q_next_replica_stride < packed)
+    bad_argument(operation, "q_next_replica_stride must be 0 or at least batch * actions = " +
+                                std::to_string(packed) + " (got " +
+                                std::to_string(args.q_next_replica_stride) + ")");
+}
+
 void require_fused_width(const char* operation, const char* name, int width) {
   if (width <= 0 || width > kernels::kMaxFusedWidth)
     bad_argument(operation, std::string(name) + " must be in [1, " +
@@ -115,6 +131,7 @@ CudaBackend::CudaBackend(int device) : device_(device) {
   name_ = "cuda:" + std::to_string(device) + " (" + prop.name + ")";
   kernels::configure_mlp_forward();
   kernels::configure_mlp_backward();
+  kernels::configure_ascent_gradient();
   GLADIUS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
   GLADIUS_CUDA_CHECK(cudaMalloc(reinterpret_cast<void**>(&adam_ticket_), sizeof(unsigned)));
   GLADIUS_CUDA_CHECK(cudaMemset(adam_ticket_, 0, sizeof(unsigned)));
@@ -126,6 +143,7 @@ CudaBackend::~CudaBackend() {
   for (auto& [key, exec] : graphs_) cudaGraphExecDestroy(exec);
   cudaFree(workspace_);
   cudaFree(adam_ticket_);
+  cudaFree(replica_tickets_);
   for (void* old : retired_workspaces_) cudaFree(old);
   cudaStreamDestroy(stream_);
 }
@@ -202,6 +220,19 @@ float* CudaBackend::workspace(std::size_t floats) {
   return static_cast<float*>(workspace_);
 }
 
+unsigned* CudaBackend::replica_tickets(int count) {
+  if (count <= replica_ticket_count_) return replica_tickets_;
+  require_not_capturing("replica_tickets (first use of a larger replica count)");
+  if (replica_tickets_ != nullptr) retired_workspaces_.push_back(replica_tickets_);
+  replica_tickets_ = nullptr;
+  replica_ticket_count_ = 0;
+  GLADIUS_CUDA_CHECK(cudaMalloc(reinterpret_cast<void**>(&replica_tickets_),
+                                std::size_t(count) * sizeof(unsigned)));
+  GLADIUS_CUDA_CHECK(cudaMemset(replica_tickets_, 0, std::size_t(count) * sizeof(unsigned)));
+  replica_ticket_count_ = count;
+  return replica_tickets_;
+}
+
 void CudaBackend::mlp_forward(const MlpLayout& layout, int replicas, int rows, const float* params,
                               const float* input, std::size_t input_replica_stride, float* hidden,
                               float* output) {
@@ -250,21 +281,30 @@ void CudaBackend::soft_bellman_descent(const DescentArgs& args) {
 }
 
 void CudaBackend::soft_bellman_ascent(const AscentArgs& args) {
-  constexpr const char* op = "soft_bellman_ascent";
-  require_loss_shape(op, args.replicas, args.batch, args.actions);
-  require_pointer(op, "lambda", args.lambda);
-  require_pointer(op, "q_next", args.q_next);
-  require_pointer(op, "xi", args.xi);
-  require_pointer(op, "action", args.action);
-  require_pointer(op, "mask", args.mask);
-  require_pointer(op, "grad_xi", args.grad_xi);
-  require_pointer(op, "metrics", args.metrics);
-  const std::size_t packed = std::size_t(args.batch) * std::size_t(args.actions);
-  if (args.q_next_replica_stride != 0 && args.q_next_replica_stride < packed)
-    bad_argument(op, "q_next_replica_stride must be 0 or at least batch * actions = " +
-                         std::to_string(packed) + " (got " +
-                         std::to_string(args.q_next_replica_stride) + ")");
+  require_ascent_args("soft_bellman_ascent", args);
   kernels::soft_bellman_ascent(args, stream_);
+}
+
+void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, const float* input,
+                                  std::size_t input_replica_stride, float* hidden, float* output,
+                                  const AscentArgs& loss, float* grad_params) {
+  constexpr const char* op = "ascent_gradient";
+  const kernels::MlpShape shape = fused_shape(op, layout);
+  require_ascent_args(op, loss);
+  require_pointer(op, "params", params);
+  require_pointer(op, "input", input);
+  require_pointer(op, "output", output);
+  require_pointer(op, "grad_params", grad_params);
+  if (shape.num_layers > 1) require_pointer(op, "hidden", hidden);
+  if (loss.xi != output)
+    bad_argument(op, "loss.xi must be the forward's output buffer (the loss reads xi(s) from it)");
+  if (shape.out[shape.num_layers - 1] != loss.actions)
+    bad_argument(op, "the layout's output_dim (" + std::to_string(shape.out[shape.num_layers - 1]) +
+                         ") must equal loss.actions (" + std::to_string(loss.actions) + ")");
+  float* scratch =
+      workspace(kernels::ascent_gradient_workspace_floats(shape, loss.replicas, loss.batch));
+  kernels::ascent_gradient(shape, loss, params, input, input_replica_stride, hidden, output,
+                           grad_params, scratch, replica_tickets(loss.replicas), stream_);
 }
 
 void CudaBackend::cql_loss(const CqlArgs& args) {

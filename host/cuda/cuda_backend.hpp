@@ -41,6 +41,9 @@ class CudaBackend final : public Backend {
                     const float* grad_output, float* grad_params, float* grad_input) override;
   void soft_bellman_descent(const DescentArgs& args) override;
   void soft_bellman_ascent(const AscentArgs& args) override;
+  void ascent_gradient(const MlpLayout& layout, const float* params, const float* input,
+                       std::size_t input_replica_stride, float* hidden, float* output,
+                       const AscentArgs& loss, float* grad_params) override;
   void cql_loss(const CqlArgs& args) override;
   void optidice_loss(const OptiDiceArgs& args) override;
   void adam_step(const AdamArgs& args) override;
@@ -59,6 +62,9 @@ class CudaBackend final : public Backend {
   // Scratch of at least `floats` floats, grown only outside graph capture. Outgrown buffers
   // stay alive until the backend dies: cached graphs may still point into them.
   float* workspace(std::size_t floats);
+  // At least `count` device unsigneds, zero, for kernels' per-replica block tickets (which
+  // leave them zero); grown only outside graph capture, like the workspace.
+  unsigned* replica_tickets(int count);
   void require_not_capturing(const char* operation) const;
 
   int device_ = 0;
@@ -69,6 +75,8 @@ class CudaBackend final : public Backend {
   std::size_t workspace_floats_ = 0;
   std::vector<void*> retired_workspaces_;
   unsigned* adam_ticket_ = nullptr;  // kernels::adam_step's block ticket, zero between launches
+  unsigned* replica_tickets_ = nullptr;
+  int replica_ticket_count_ = 0;
   std::map<std::string, cudaGraphExec_t, std::less<>> graphs_;
 };
 

@@ -240,6 +240,14 @@ class Backend {
 
   virtual void soft_bellman_descent(const DescentArgs& args) = 0;
   virtual void soft_bellman_ascent(const AscentArgs& args) = 0;
+
+  // One xi step's gradient: mlp_forward of the xi network on loss.batch rows into `output`
+  // (which must be loss.xi), soft_bellman_ascent(loss), then mlp_backward from loss.grad_xi into
+  // grad_params (no input gradient); loss.replicas replicas. The default runs those three; a
+  // backend may fuse them, computing the same numbers.
+  virtual void ascent_gradient(const MlpLayout& layout, const float* params, const float* input,
+                               std::size_t input_replica_stride, float* hidden, float* output,
+                               const AscentArgs& loss, float* grad_params);
   virtual void cql_loss(const CqlArgs& args) = 0;
   virtual void optidice_loss(const OptiDiceArgs& args) = 0;
   virtual void adam_step(const AdamArgs& args) = 0;

@@ -1,0 +1,208 @@
+// Backend::ascent_gradient, the xi step's forward + ascent loss + backward, which the CUDA
+// backend fuses (kernels/ascent_gradient.cu): against the CPU backend on fresh random inputs,
+// bit for bit against the CUDA backend's own unfused operations, and its refusals.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <memory>
+#include <ostream>
+#include <random>
+#include <vector>
+
+#include "gladius/backend.hpp"
+#include "gladius/mlp.hpp"
+#include "tests/gpu/gpu_test_support.hpp"
+
+namespace gladius {
+namespace {
+
+using gpu_test::bit_equal;
+using gpu_test::download;
+using gpu_test::relative_error;
+using gpu_test::upload;
+
+struct AscentCase {
+  int input_dim;
+  std::vector<int> hidden;
+  int actions;
+  int batch;
+  int replicas;
+  int q_next_blocks;  // q_next replica stride in batch x actions blocks (the xi_steps)
+};
+
+void PrintTo(const AscentCase& c, std::ostream* os) {
+  *os << MlpSpec{c.input_dim, c.hidden, c.actions}.describe() << " B=" << c.batch
+      << " R=" << c.replicas << " q_next_blocks=" << c.q_next_blocks;
+}
+
+struct AscentInputs {
+  std::vector<float> params, input, q_next, lambda, mask, metrics;
+  std::vector<std::int32_t> action;
+  std::size_t input_stride = 0, q_next_stride = 0;
+};
+
+struct AscentResult {
+  std::vector<float> hidden, xi, grad_xi, grad_params, metrics;  // metrics: what was added
+};
+
+AscentInputs random_inputs(const MlpLayout& layout, const AscentCase& c, std::mt19937_64& rng) {
+  const std::size_t R = c.replicas, B = c.batch, A = c.actions;
+  AscentInputs in;
+  in.params = gpu_test::random_params(layout, c.replicas, rng);
+  in.input_stride = B * c.input_dim + 8;  // a padded replica stride
+  in.input = gpu_test::random_floats(in.input_stride * R, rng, -2.0f, 2.0f);
+  in.q_next_stride = std::size_t(c.q_next_blocks) * B * A;
+  in.q_next = gpu_test::random_floats(in.q_next_stride * R, rng, -5.0f, 5.0f);
+  const float lambdas[] = {1.0f, 0.1f, 0.01f, 3.0f};
+  for (std::size_t r = 0; r < R; ++r) in.lambda.push_back(lambdas[r % 4]);
+  std::bernoulli_distribution terminal(0.1);
+  std::uniform_int_distribution<int> pick(0, c.actions - 1);
+  for (std::size_t i = 0; i < R * B; ++i) {
+    in.mask.push_back(terminal(rng) ? 0.0f : 1.0f);
+    in.action.push_back(pick(rng));
+  }
+  in.metrics = gpu_test::random_floats(R * kNumMetrics, rng, 0.0f, 10.0f);  // accumulated into
+  return in;
+}
+
+// One ascent_gradient on `backend` (fused = false: the Backend's unfused composition, on the
+// same backend); every output starts as NaN.
+AscentResult run_ascent_gradient(Backend& backend, const MlpLayout& layout, const AscentCase& c,
+                                 const AscentInputs& in, bool fused = true) {
+  const std::size_t R = c.replicas, B = c.batch, A = c.actions;
+  auto params = upload(backend, in.params);
+  auto input = upload(backend, in.input);
+  auto q_next = upload(backend, in.q_next);
+  auto lambda = upload(backend, in.lambda);
+  auto action = upload(backend, in.action);
+  auto mask = upload(backend, in.mask);
+  auto metrics = upload(backend, in.metrics);
+  auto hidden =
+      gpu_test::poisoned(backend, std::max<std::size_t>(1, R * B * layout.hidden_total()));
+  auto xi = gpu_test::poisoned(backend, R * B * A);
+  auto grad_xi = gpu_test::poisoned(backend, R * B * A);
+  auto grad_params = gpu_test::poisoned(backend, R * layout.stride());
+  AscentArgs loss;
+  loss.replicas = c.replicas;
+  loss.batch = c.batch;
+  loss.actions = c.actions;
+  loss.lambda = lambda.data();
+  loss.q_next = q_next.data();
+  loss.q_next_replica_stride = in.q_next_stride;
+  loss.xi = xi.data();
+  loss.action = action.data();
+  loss.mask = mask.data();
+  loss.grad_xi = grad_xi.data();
+  loss.metrics = metrics.data();
+  if (fused) {
+    backend.ascent_gradient(layout, params.data(), input.data(), in.input_stride, hidden.data(),
+                            xi.data(), loss, grad_params.data());
+  } else {
+    backend.Backend::ascent_gradient(layout, params.data(), input.data(), in.input_stride,
+                                     hidden.data(), xi.data(), loss, grad_params.data());
+  }
+  AscentResult out{download(backend, hidden), download(backend, xi), download(backend, grad_xi),
+                   download(backend, grad_params), download(backend, metrics)};
+  // What the step added to the metrics (the loss sum and the step count).
+  for (std::size_t i = 0; i < out.metrics.size(); ++i) out.metrics[i] -= in.metrics[i];
+  if (layout.hidden_total() == 0) out.hidden.clear();  // the placeholder float is never written
+  return out;
+}
+
+class CudaAscentGradientTest : public ::testing::TestWithParam<AscentCase> {
+ protected:
+  void SetUp() override {
+    GLADIUS_REQUIRE_CUDA();
+    cuda_ = make_cuda_backend(0);
+    cpu_ = make_cpu_backend();
+    seed_ = gpu_test::fresh_seed();
+  }
+  std::unique_ptr<Backend> cuda_, cpu_;
+  std::uint64_t seed_ = 0;
+};
+
+TEST_P(CudaAscentGradientTest, MatchesCpuBackend) {
+  const AscentCase& c = GetParam();
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const MlpLayout layout(MlpSpec{c.input_dim, c.hidden, c.actions});
+  const AscentInputs in = random_inputs(layout, c, rng);
+  const AscentResult gpu = run_ascent_gradient(*cuda_, layout, c, in);
+  const AscentResult cpu = run_ascent_gradient(*cpu_, layout, c, in);
+  EXPECT_LE(relative_error(gpu.hidden, cpu.hidden), 1e-5);
+  EXPECT_LE(relative_error(gpu.xi, cpu.xi), 1e-5);
+  EXPECT_LE(relative_error(gpu.grad_xi, cpu.grad_xi), 1e-4);
+  EXPECT_LE(relative_error(gpu.grad_params, cpu.grad_params), 1e-4);
+  EXPECT_LE(relative_error(gpu.metrics, cpu.metrics), 1e-5);
+  const std::vector<bool> pad = gpu_test::padding_mask(layout);
+  for (int r = 0; r < c.replicas; ++r) {
+    for (std::size_t j = 0; j < layout.stride(); ++j) {
+      if (pad[j]) {
+        ASSERT_EQ(gpu.grad_params[r * layout.stride() + j], 0.0f) << "padding " << j;
+      }
+    }
+  }
+}
+
+TEST_P(CudaAscentGradientTest, FusedEqualsUnfusedBitForBit) {
+  const AscentCase& c = GetParam();
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const MlpLayout layout(MlpSpec{c.input_dim, c.hidden, c.actions});
+  const AscentInputs in = random_inputs(layout, c, rng);
+  const AscentResult fused = run_ascent_gradient(*cuda_, layout, c, in, true);
+  const AscentResult unfused = run_ascent_gradient(*cuda_, layout, c, in, false);
+  EXPECT_TRUE(bit_equal(fused.hidden, unfused.hidden));
+  EXPECT_TRUE(bit_equal(fused.xi, unfused.xi));
+  EXPECT_TRUE(bit_equal(fused.grad_xi, unfused.grad_xi));
+  EXPECT_TRUE(bit_equal(fused.grad_params, unfused.grad_params));
+  // The loss metric is summed in another order (16-row groups, not one block reduction).
+  EXPECT_LE(relative_error(fused.metrics, unfused.metrics), 1e-6);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Shapes, CudaAscentGradientTest,
+    ::testing::Values(AscentCase{8, {128, 128}, 4, 1024, 1, 10},  // LunarLander, R = 1
+                      AscentCase{4, {128, 128}, 2, 1024, 27, 5},  // 32-row tiles
+                      AscentCase{6, {64}, 3, 100, 3, 1},          // rows not a multiple of 16
+                      AscentCase{4, {}, 2, 37, 2, 1},             // a linear model
+                      AscentCase{8, {256, 256, 256}, 4, 50, 1, 2},
+                      AscentCase{5, {33, 70}, 5, 300, 9, 3}));
+
+TEST(CudaAscentGradient, RefusesMismatchedBuffersAndShapes) {
+  GLADIUS_REQUIRE_CUDA();
+  auto cuda = make_cuda_backend(0);
+  const MlpLayout layout(MlpSpec{4, {16}, 2});
+  auto buffer = cuda->allocate_array<float>(4096);
+  auto action = cuda->allocate_array<std::int32_t>(64);
+  float* x = buffer.data();
+  AscentArgs loss;
+  loss.replicas = 1;
+  loss.batch = 8;
+  loss.actions = 2;
+  loss.lambda = x;
+  loss.q_next = x;
+  loss.xi = x + 512;
+  loss.action = action.data();
+  loss.mask = x;
+  loss.grad_xi = x + 1024;
+  loss.metrics = x + 2048;
+  float* hidden = x + 3072;
+  // loss.xi is not the forward's output.
+  EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 256, loss, x + 1536),
+               std::invalid_argument);
+  // The network's outputs are not the loss's actions.
+  AscentArgs three = loss;
+  three.actions = 3;
+  EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 512, three, x + 1536),
+               std::invalid_argument);
+  AscentArgs no_batch = loss;
+  no_batch.batch = 0;
+  EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 512, no_batch, x + 1536),
+               std::invalid_argument);
+  EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 512, loss, nullptr),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace gladius
