@@ -46,8 +46,17 @@ tail -8 "$out/compare.log"
 if [ "${PAPER:-1}" != 0 ]; then
   wait "$data_pid"
   left=$((budget - ($(date +%s) - t0) - 20))
+  # The paper runs use the binary just tested, unless its GPU tests failed and a fallback build
+  # (build-device/fallback: gladius and its libgladius, from an earlier GPU-tested commit) was
+  # carried along.
+  trainer=build-device/gladius
+  if grep -q '^\[  FAILED  \]' "$out/gpu_tests.log" 2>/dev/null && [ -x build-device/fallback/gladius ]; then
+    trainer=build-device/fallback/gladius
+    echo "GPU tests failed: paper runs use build-device/fallback/gladius"
+  fi
   if [ "$left" -gt 30 ]; then
-    PHASE=train bash bench/paper_runs.sh build-device/gladius "$paper" cuda "$left" \
+    LD_LIBRARY_PATH="$(dirname "$trainer"):$LD_LIBRARY_PATH" \
+      PHASE=train bash bench/paper_runs.sh "$trainer" "$paper" cuda "$left" \
       >"$out/paper_train.log" 2>&1
     tail -14 "$out/paper_train.log"
     # One archive: the device call brings back only so many files.

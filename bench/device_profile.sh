@@ -3,7 +3,8 @@
 # (LunarLander config, R = 1 by default): per kernel its duration, throughput against the
 # card's peaks, occupancy, launch shape and warp stall reasons, as text in $OUT/ncu_iteration.txt.
 # The benchmark replays the captured graph; ncu profiles each graph node as one launch, so
-# skipping the warm-up launches and counting one iteration's nodes profiles one iteration.
+# skipping the warm-up launches and counting one iteration's nodes (50 for LunarLander) profiles
+# one iteration.
 #
 #   OUT=dir bench/device_profile.sh [BENCH_CASE=2/1] [SKIP=1000] [COUNT=50]
 #

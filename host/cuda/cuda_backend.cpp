@@ -143,7 +143,7 @@ CudaBackend::~CudaBackend() {
   for (auto& [key, exec] : graphs_) cudaGraphExecDestroy(exec);
   cudaFree(workspace_);
   cudaFree(adam_ticket_);
-  cudaFree(replica_tickets_);
+  cudaFree(block_tickets_);
   for (void* old : retired_workspaces_) cudaFree(old);
   cudaStreamDestroy(stream_);
 }
@@ -220,17 +220,17 @@ float* CudaBackend::workspace(std::size_t floats) {
   return static_cast<float*>(workspace_);
 }
 
-unsigned* CudaBackend::replica_tickets(int count) {
-  if (count <= replica_ticket_count_) return replica_tickets_;
-  require_not_capturing("replica_tickets (first use of a larger replica count)");
-  if (replica_tickets_ != nullptr) retired_workspaces_.push_back(replica_tickets_);
-  replica_tickets_ = nullptr;
-  replica_ticket_count_ = 0;
-  GLADIUS_CUDA_CHECK(cudaMalloc(reinterpret_cast<void**>(&replica_tickets_),
-                                std::size_t(count) * sizeof(unsigned)));
-  GLADIUS_CUDA_CHECK(cudaMemset(replica_tickets_, 0, std::size_t(count) * sizeof(unsigned)));
-  replica_ticket_count_ = count;
-  return replica_tickets_;
+unsigned* CudaBackend::block_tickets(int count) {
+  if (count <= block_ticket_count_) return block_tickets_;
+  require_not_capturing("block_tickets (first use of a larger shape or replica count)");
+  if (block_tickets_ != nullptr) retired_workspaces_.push_back(block_tickets_);
+  block_tickets_ = nullptr;
+  block_ticket_count_ = 0;
+  GLADIUS_CUDA_CHECK(
+      cudaMalloc(reinterpret_cast<void**>(&block_tickets_), std::size_t(count) * sizeof(unsigned)));
+  GLADIUS_CUDA_CHECK(cudaMemset(block_tickets_, 0, std::size_t(count) * sizeof(unsigned)));
+  block_ticket_count_ = count;
+  return block_tickets_;
 }
 
 void CudaBackend::mlp_forward(const MlpLayout& layout, int replicas, int rows, const float* params,
@@ -263,7 +263,8 @@ void CudaBackend::mlp_backward(const MlpLayout& layout, int replicas, int rows, 
   if (shape.num_layers > 1) require_pointer(op, "hidden", hidden);
   float* scratch = workspace(kernels::mlp_backward_workspace_floats(shape, replicas, rows));
   kernels::mlp_backward(shape, replicas, rows, params, input, input_replica_stride, hidden,
-                        grad_output, grad_params, grad_input, scratch, stream_);
+                        grad_output, grad_params, grad_input, scratch,
+                        block_tickets(kernels::mlp_backward_tickets(shape, replicas)), stream_);
 }
 
 void CudaBackend::soft_bellman_descent(const DescentArgs& args) {
@@ -303,8 +304,10 @@ void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, 
                          ") must equal loss.actions (" + std::to_string(loss.actions) + ")");
   float* scratch =
       workspace(kernels::ascent_gradient_workspace_floats(shape, loss.replicas, loss.batch));
-  kernels::ascent_gradient(shape, loss, params, input, input_replica_stride, hidden, output,
-                           grad_params, scratch, replica_tickets(loss.replicas), stream_);
+  kernels::ascent_gradient(
+      shape, loss, params, input, input_replica_stride, hidden, output, grad_params, scratch,
+      block_tickets(std::max(loss.replicas, kernels::mlp_backward_tickets(shape, loss.replicas))),
+      stream_);
 }
 
 void CudaBackend::cql_loss(const CqlArgs& args) {
