@@ -10,8 +10,9 @@
 #
 #   OUT=dir bench/device_full.sh [BUDGET_S=570]
 #
-# Environment: as bench/device_run.sh, plus COMPARE_ITERS (default 400), PROFILE (set to 0: no
-# Nsight Compute profile, bench/device_profile.sh) and PAPER (set to 0: no paper runs).
+# Environment: as bench/device_run.sh, plus COMPARE (set to 0: no CPU-vs-CUDA comparison),
+# COMPARE_ITERS (default 400), PROFILE (set to 0: no Nsight Compute profile,
+# bench/device_profile.sh) and PAPER (set to 0: no paper runs).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
@@ -38,10 +39,12 @@ if [ "${PROFILE:-1}" != 0 ]; then
   tail -30 "$out/profile.log"
 fi
 
-timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \
-  "${COMPARE_ITERS:-400}" >"$out/compare.log" 2>&1
-echo "compare_backends exit $? after $(($(date +%s) - t0)) s"
-tail -8 "$out/compare.log"
+if [ "${COMPARE:-1}" != 0 ]; then
+  timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \
+    "${COMPARE_ITERS:-400}" >"$out/compare.log" 2>&1
+  echo "compare_backends exit $? after $(($(date +%s) - t0)) s"
+  tail -8 "$out/compare.log"
+fi
 
 if [ "${PAPER:-1}" != 0 ]; then
   wait "$data_pid"
