@@ -3,7 +3,8 @@
 # bench/device_build.sh): GPU tests, compute-sanitizer memcheck and racecheck on the GPU tests,
 # then the benchmarks as JSON, all into $OUT (default ./device-out).
 #
-#   bench/device_run.sh [gtest filter for the sanitizer runs, default: fast cases only]
+#   bench/device_run.sh [gtest filter for the sanitizer runs, default $SANITIZER_FILTER or fast
+#   cases that cover every kernel]
 #
 # Environment: REPS (benchmark repetitions, default 5), BENCH_FILTER (a benchmark regex),
 # BENCH_TIMEOUT / SANITIZER_TIMEOUT / TORCH_TIMEOUT (seconds), TORCH_ARGS (for
@@ -32,7 +33,7 @@ echo "== GPU tests"
 # compute-sanitizer ships with the CUDA toolkit, which the GPU machine may lack.
 sanitizer=$(command -v compute-sanitizer || ls -d /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1 || true)
 # Small shapes only: the sanitizers slow kernels down by 10-100x. Every kernel is covered.
-filter=${1:-'Shapes/CudaAscentGradientTest.*/2:Shapes/CudaAscentGradientTest.*/3:CudaAscentGradient.*:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/3:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/4:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/5:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/7:CudaStepKernels.*:CudaBackendTest.BadShapesAreRefused:CudaBaselines.*LossMatchesCpu:CudaBaselines.AddToMatchesCpu'}
+filter=${1:-${SANITIZER_FILTER:-'Shapes/CudaAscentGradientTest.*/2:Shapes/CudaAscentGradientTest.*/3:CudaAscentGradient.*:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/3:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/4:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/5:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/7:CudaStepKernels.*:CudaBackendTest.BadShapesAreRefused:CudaBaselines.*LossMatchesCpu:CudaBaselines.AddToMatchesCpu'}}
 if [ -n "$sanitizer" ] && [ -x "$sanitizer" ]; then
   for tool in memcheck racecheck; do
     echo "== compute-sanitizer --tool $tool"
