@@ -174,9 +174,8 @@ void BM_SoftBellmanDescent(benchmark::State& state) {
   time_op(state, f, "descent", [&] { f.backend->soft_bellman_descent(a); });
 }
 
-void BM_SoftBellmanAscent(benchmark::State& state) {
-  if (!have_device(state)) return;
-  Fixture f(int(state.range(0)));
+// The ascent loss's arguments over the fixture's buffers.
+AscentArgs ascent_args(Fixture& f) {
   AscentArgs a;
   a.replicas = f.R;
   a.batch = kBatch;
@@ -188,6 +187,13 @@ void BM_SoftBellmanAscent(benchmark::State& state) {
   a.mask = f.mask.data();
   a.grad_xi = f.grad_q.data();
   a.metrics = f.metrics.data();
+  return a;
+}
+
+void BM_SoftBellmanAscent(benchmark::State& state) {
+  if (!have_device(state)) return;
+  Fixture f(int(state.range(0)));
+  const AscentArgs a = ascent_args(f);
   time_op(state, f, "ascent", [&] { f.backend->soft_bellman_ascent(a); });
 }
 
@@ -198,17 +204,7 @@ void BM_AscentGradient(benchmark::State& state) {
   if (!have_device(state)) return;
   Fixture f(int(state.range(0)));
   const bool fused = state.range(1) != 0;
-  AscentArgs a;
-  a.replicas = f.R;
-  a.batch = kBatch;
-  a.actions = kActions;
-  a.lambda = f.lambda.data();
-  a.q_next = f.q.data();
-  a.xi = f.xi.data();
-  a.action = f.action.data();
-  a.mask = f.mask.data();
-  a.grad_xi = f.grad_q.data();
-  a.metrics = f.metrics.data();
+  const AscentArgs a = ascent_args(f);
   time_op(state, f, fused ? "ascent_gradient" : "ascent_gradient_unfused", [&] {
     if (fused) {
       f.backend->ascent_gradient(f.layout, f.params.data(), f.obs_pair.data(), 2 * kBatch * kObs,

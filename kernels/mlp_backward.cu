@@ -165,18 +165,22 @@ __global__ void __launch_bounds__(kGradThreads* kGradThreads)
   }
 
   const std::int64_t w_off = shape.weight_offset[l], b_off = shape.bias_offset[l];
-  float* dst = partial + (std::size_t(replica) * slices + slice) * shape.stride;
+  // f(j, v) for every parameter float j of the tile this thread owns, v its sum over the slice.
+  auto for_each_owned = [&](auto&& f) {
 #pragma unroll
-  for (int q = 0; q < kGradPerThread; ++q) {
-    const int o = o0 + kGradPerThread * ty + q;
-    if (o >= out) continue;
+    for (int q = 0; q < kGradPerThread; ++q) {
+      const int o = o0 + kGradPerThread * ty + q;
+      if (o >= out) continue;
 #pragma unroll
-    for (int k = 0; k < kGradPerThread; ++k) {
-      const int i = i0 + kGradPerThread * tx + k;
-      if (i < in) dst[w_off + std::int64_t(o) * in + i] = acc[q][k];
+      for (int k = 0; k < kGradPerThread; ++k) {
+        const int i = i0 + kGradPerThread * tx + k;
+        if (i < in) f(w_off + std::int64_t(o) * in + i, acc[q][k]);
+      }
+      if (i0 == 0 && tx == 0) f(b_off + o, acc_bias[q]);
     }
-    if (i0 == 0 && tx == 0) dst[b_off + o] = acc_bias[q];
-  }
+  };
+  float* dst = partial + (std::size_t(replica) * slices + slice) * shape.stride;
+  for_each_owned([&](std::int64_t j, float v) { dst[j] = v; });
 
   // The tile's last slice block to finish sums all slices of the tile.
   __threadfence();  // this block's partials are visible before it takes its ticket
@@ -188,20 +192,8 @@ __global__ void __launch_bounds__(kGradThreads* kGradThreads)
   __threadfence();
   const float* mine = partial + std::size_t(replica) * slices * shape.stride;
   float* g_out = grad + std::size_t(replica) * shape.stride;
-#pragma unroll
-  for (int q = 0; q < kGradPerThread; ++q) {
-    const int o = o0 + kGradPerThread * ty + q;
-    if (o >= out) continue;
-#pragma unroll
-    for (int k = 0; k < kGradPerThread; ++k) {
-      const int i = i0 + kGradPerThread * tx + k;
-      if (i < in) {
-        const std::int64_t j = w_off + std::int64_t(o) * in + i;
-        g_out[j] = sum_slices(mine, shape.stride, slices, j);
-      }
-    }
-    if (i0 == 0 && tx == 0) g_out[b_off + o] = sum_slices(mine, shape.stride, slices, b_off + o);
-  }
+  for_each_owned(
+      [&](std::int64_t j, float) { g_out[j] = sum_slices(mine, shape.stride, slices, j); });
   if (local == 0) {  // the layer's padding floats: after its weights and after its bias
     const std::int64_t next = l + 1 < shape.num_layers ? shape.weight_offset[l + 1] : shape.stride;
     for (std::int64_t j = w_off + std::int64_t(in) * out + tid; j < b_off;

@@ -108,6 +108,19 @@ kernels::MlpShape fused_shape(const char* operation, const MlpLayout& layout) {
   return shape;
 }
 
+// The checks every pass of a network over R x rows inputs takes; the kernels' shape table.
+kernels::MlpShape mlp_pass_shape(const char* operation, const MlpLayout& layout, int replicas,
+                                 int rows, const float* params, const float* input,
+                                 const float* hidden) {
+  const kernels::MlpShape shape = fused_shape(operation, layout);
+  require_replicas(operation, replicas);
+  require_positive(operation, "rows", rows);
+  require_pointer(operation, "params", params);
+  require_pointer(operation, "input", input);
+  if (shape.num_layers > 1) require_pointer(operation, "hidden", hidden);
+  return shape;
+}
+
 }  // namespace
 
 CudaBackend::CudaBackend(int device) : device_(device) {
@@ -237,13 +250,8 @@ void CudaBackend::mlp_forward(const MlpLayout& layout, int replicas, int rows, c
                               const float* input, std::size_t input_replica_stride, float* hidden,
                               float* output) {
   constexpr const char* op = "mlp_forward";
-  const kernels::MlpShape shape = fused_shape(op, layout);
-  require_replicas(op, replicas);
-  require_positive(op, "rows", rows);
-  require_pointer(op, "params", params);
-  require_pointer(op, "input", input);
+  const kernels::MlpShape shape = mlp_pass_shape(op, layout, replicas, rows, params, input, hidden);
   require_pointer(op, "output", output);
-  if (shape.num_layers > 1) require_pointer(op, "hidden", hidden);
   kernels::mlp_forward(shape, replicas, rows, params, input, input_replica_stride, hidden, output,
                        stream_);
 }
@@ -253,14 +261,9 @@ void CudaBackend::mlp_backward(const MlpLayout& layout, int replicas, int rows, 
                                const float* hidden, const float* grad_output, float* grad_params,
                                float* grad_input) {
   constexpr const char* op = "mlp_backward";
-  const kernels::MlpShape shape = fused_shape(op, layout);
-  require_replicas(op, replicas);
-  require_positive(op, "rows", rows);
-  require_pointer(op, "params", params);
-  require_pointer(op, "input", input);
+  const kernels::MlpShape shape = mlp_pass_shape(op, layout, replicas, rows, params, input, hidden);
   require_pointer(op, "grad_output", grad_output);
   require_pointer(op, "grad_params", grad_params);
-  if (shape.num_layers > 1) require_pointer(op, "hidden", hidden);
   float* scratch = workspace(kernels::mlp_backward_workspace_floats(shape, replicas, rows));
   kernels::mlp_backward(shape, replicas, rows, params, input, input_replica_stride, hidden,
                         grad_output, grad_params, grad_input, scratch,
@@ -290,13 +293,11 @@ void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, 
                                   std::size_t input_replica_stride, float* hidden, float* output,
                                   const AscentArgs& loss, float* grad_params) {
   constexpr const char* op = "ascent_gradient";
-  const kernels::MlpShape shape = fused_shape(op, layout);
   require_ascent_args(op, loss);
-  require_pointer(op, "params", params);
-  require_pointer(op, "input", input);
+  const kernels::MlpShape shape =
+      mlp_pass_shape(op, layout, loss.replicas, loss.batch, params, input, hidden);
   require_pointer(op, "output", output);
   require_pointer(op, "grad_params", grad_params);
-  if (shape.num_layers > 1) require_pointer(op, "hidden", hidden);
   if (loss.xi != output)
     bad_argument(op, "loss.xi must be the forward's output buffer (the loss reads xi(s) from it)");
   if (shape.out[shape.num_layers - 1] != loss.actions)

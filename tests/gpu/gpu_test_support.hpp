@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -30,6 +31,22 @@ inline std::uint64_t fresh_seed() {
   static std::random_device device;
   return (std::uint64_t(device()) << 32) ^ device();
 }
+
+// The fixture of a CUDA-against-CPU test: both backends and a fresh seed (print it with
+// SCOPED_TRACE); skips, visibly, without a usable CUDA device. Base: ::testing::Test or
+// ::testing::TestWithParam<...>.
+template <class Base = ::testing::Test>
+class CudaVsCpu : public Base {
+ protected:
+  void SetUp() override {
+    GLADIUS_REQUIRE_CUDA();
+    cuda_ = make_cuda_backend(0);
+    cpu_ = make_cpu_backend();
+    seed_ = fresh_seed();
+  }
+  std::unique_ptr<Backend> cuda_, cpu_;
+  std::uint64_t seed_ = 0;
+};
 
 inline std::vector<float> random_floats(std::size_t n, std::mt19937_64& rng, float lo = -1.0f,
                                         float hi = 1.0f) {

@@ -109,17 +109,7 @@ AscentResult run_ascent_gradient(Backend& backend, const MlpLayout& layout, cons
   return out;
 }
 
-class CudaAscentGradientTest : public ::testing::TestWithParam<AscentCase> {
- protected:
-  void SetUp() override {
-    GLADIUS_REQUIRE_CUDA();
-    cuda_ = make_cuda_backend(0);
-    cpu_ = make_cpu_backend();
-    seed_ = gpu_test::fresh_seed();
-  }
-  std::unique_ptr<Backend> cuda_, cpu_;
-  std::uint64_t seed_ = 0;
-};
+class CudaAscentGradientTest : public gpu_test::CudaVsCpu<::testing::TestWithParam<AscentCase>> {};
 
 TEST_P(CudaAscentGradientTest, MatchesCpuBackend) {
   const AscentCase& c = GetParam();

@@ -78,17 +78,7 @@ CqlResult run_cql(Backend& backend, const CqlInputs& in, float alpha) {
   return {download(backend, grad), download(backend, metrics)};
 }
 
-class CudaBaselines : public ::testing::Test {
- protected:
-  void SetUp() override {
-    GLADIUS_REQUIRE_CUDA();
-    cuda_ = make_cuda_backend(0);
-    cpu_ = make_cpu_backend();
-    seed_ = gpu_test::fresh_seed();
-  }
-  std::unique_ptr<Backend> cuda_, cpu_;
-  std::uint64_t seed_ = 0;
-};
+class CudaBaselines : public gpu_test::CudaVsCpu<> {};
 
 TEST_F(CudaBaselines, CqlLossMatchesCpu) {
   SCOPED_TRACE("seed " + std::to_string(seed_));

@@ -89,17 +89,7 @@ MlpInputs replica_inputs(const MlpLayout& layout, const MlpCase& c, const MlpInp
   return one;
 }
 
-class CudaMlpTest : public ::testing::TestWithParam<MlpCase> {
- protected:
-  void SetUp() override {
-    GLADIUS_REQUIRE_CUDA();
-    cuda_ = make_cuda_backend(0);
-    cpu_ = make_cpu_backend();
-    seed_ = gpu_test::fresh_seed();
-  }
-  std::unique_ptr<Backend> cuda_, cpu_;
-  std::uint64_t seed_ = 0;
-};
+class CudaMlpTest : public gpu_test::CudaVsCpu<::testing::TestWithParam<MlpCase>> {};
 
 TEST_P(CudaMlpTest, ForwardAndBackwardMatchCpu) {
   const MlpCase& c = GetParam();

@@ -113,17 +113,7 @@ BellmanInputs replica_of(const BellmanInputs& in, int r) {
   return one;
 }
 
-class CudaStepKernels : public ::testing::Test {
- protected:
-  void SetUp() override {
-    GLADIUS_REQUIRE_CUDA();
-    cuda_ = make_cuda_backend(0);
-    cpu_ = make_cpu_backend();
-    seed_ = gpu_test::fresh_seed();
-  }
-  std::unique_ptr<Backend> cuda_, cpu_;
-  std::uint64_t seed_ = 0;
-};
+class CudaStepKernels : public gpu_test::CudaVsCpu<> {};
 
 TEST_F(CudaStepKernels, SoftBellmanMatchesCpu) {
   SCOPED_TRACE("seed " + std::to_string(seed_));
