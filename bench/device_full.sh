@@ -1,74 +1,94 @@
 #!/usr/bin/env bash
-# Everything one GPU-machine call should do, in the order of its importance, within a wall-time
-# budget (the machine's per-call limit): the GPU tests, compute-sanitizer, the benchmarks and
-# the PyTorch reference (bench/device_run.sh), an Nsight Compute profile of one iteration
-# (bench/device_profile.sh), the CPU-vs-CUDA training comparison (bench/compare_backends.sh),
-# then the paper runs (bench/paper_runs.sh) with the time left.
-# The paper runs' datasets are built on the CPU cores while the benchmarks run (that does not
-# touch the GPU). Results go to $OUT; the paper runs and the small logs also as paper.tgz and
-# logs.tgz there, since the device call brings back only so many files.
+# Everything one GPU-machine call should do, within a wall-time budget (the machine's per-call
+# limit), in this order:
+#   1. the GPU tests (bench/device_run.sh), while the paper runs' datasets are built on the CPU
+#      cores (bench/paper_runs.sh PHASE=data: no GPU);
+#   2. the paper runs' training (bench/paper_runs.sh PHASE=train), side by side with
+#      compute-sanitizer (correctness only: sharing the card does not matter to either);
+#   3. alone on the card, so that their times are clean: the benchmarks and the PyTorch
+#      reference (bench/device_run.sh), an Nsight Compute profile of one iteration
+#      (bench/device_profile.sh) and the CPU-vs-CUDA training comparison
+#      (bench/compare_backends.sh). RESERVE_S seconds of the budget are kept for them.
+# The paper runs use the binary just tested, unless its GPU tests failed and a fallback build
+# (build-device/fallback: gladius and its libgladius, of an earlier GPU-tested commit) was
+# carried. Results go to $OUT; the paper runs and the small logs also as paper.tgz and logs.tgz
+# there, since the device call brings back only so many files.
 #
 #   OUT=dir bench/device_full.sh [BUDGET_S=570]
 #
-# Environment: as bench/device_run.sh, plus COMPARE (set to 0: no CPU-vs-CUDA comparison),
-# COMPARE_ITERS (default 400), PROFILE (set to 0: no Nsight Compute profile,
-# bench/device_profile.sh) and PAPER (set to 0: no paper runs).
+# Environment: as bench/device_run.sh, plus RESERVE_S (default 200), COMPARE (set to 0: no
+# CPU-vs-CUDA comparison), COMPARE_ITERS (default 400), PROFILE (set to 0: no profile) and PAPER
+# (set to 0: no paper runs).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
 budget=${1:-570}
+reserve=${RESERVE_S:-200}
 mkdir -p "$out"
 OUT_ABS=$(cd "$out" && pwd)
 t0=$(date +%s)
+elapsed() { echo $(($(date +%s) - t0)); }
 paper=/tmp/gladius-paper
 export LD_LIBRARY_PATH="$PWD/build-device/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+summary='^\[  (PASSED|FAILED|SKIPPED) |tests ran|compute-sanitizer|ERROR SUMMARY|RACECHECK SUMMARY|exit'
 
 if [ "${PAPER:-1}" != 0 ]; then
   PHASE=data bash bench/paper_runs.sh build-device/gladius "$paper" >"$out/paper_data.log" 2>&1 &
   data_pid=$!
 fi
 
-OUT=$out bash bench/device_run.sh >"$out/device_run.log" 2>&1
-echo "device_run exit $? after $(($(date +%s) - t0)) s"
-grep -E '^\[  (PASSED|FAILED|SKIPPED) |tests ran|compute-sanitizer|ERROR SUMMARY|RACECHECK SUMMARY|exit' \
-  "$out/device_run.log" | head -30
+STAGES=tests OUT=$out bash bench/device_run.sh >"$out/device_tests.log" 2>&1
+echo "GPU tests exit $? after $(elapsed) s"
+grep -E "$summary" "$out/device_tests.log" | head -20
+
+if [ "${PAPER:-1}" != 0 ]; then
+  wait "$data_pid"
+  trainer=build-device/gladius
+  if grep -q '^\[  FAILED  \]' "$out/gpu_tests.log" 2>/dev/null && [ -x build-device/fallback/gladius ]; then
+    trainer=build-device/fallback/gladius
+    echo "GPU tests failed: paper runs use build-device/fallback/gladius"
+  fi
+  limit=$((budget - $(elapsed) - reserve))
+  if [ "$limit" -gt 30 ]; then
+    LD_LIBRARY_PATH="$(dirname "$trainer"):$LD_LIBRARY_PATH" \
+      PHASE=train bash bench/paper_runs.sh "$trainer" "$paper" cuda "$limit" \
+      >"$out/paper_train.log" 2>&1 &
+    train_pid=$!
+  else
+    echo "paper runs: no time left ($limit s)"
+  fi
+fi
+
+STAGES=sanitizers OUT=$out bash bench/device_run.sh >"$out/device_sanitizers.log" 2>&1
+echo "sanitizers exit $? after $(elapsed) s"
+grep -E "$summary" "$out/device_sanitizers.log" | head -20
+
+if [ -n "${train_pid:-}" ]; then
+  wait "$train_pid"
+  echo "paper runs done after $(elapsed) s"
+  tail -14 "$out/paper_train.log"
+  # One archive: the device call brings back only so many files.
+  (cd "$paper" && tar czf "$OUT_ABS/paper.tgz" summary.md ./*/*.log ./*/*/metrics.csv 2>/dev/null)
+fi
+
+STAGES=bench,torch OUT=$out bash bench/device_run.sh >"$out/device_bench.log" 2>&1
+echo "benchmarks exit $? after $(elapsed) s"
+grep -v '^\[' "$out/device_bench.log" | grep -E 'median|it/s|ERROR|ratio' | head -40
 
 if [ "${PROFILE:-1}" != 0 ]; then
-  OUT=$out timeout 120 bash bench/device_profile.sh >"$out/profile.log" 2>&1
-  echo "profile exit $? after $(($(date +%s) - t0)) s"
+  OUT=$out timeout 90 bash bench/device_profile.sh >"$out/profile.log" 2>&1
+  echo "profile exit $? after $(elapsed) s"
   tail -30 "$out/profile.log"
 fi
 
 if [ "${COMPARE:-1}" != 0 ]; then
   timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \
     "${COMPARE_ITERS:-400}" >"$out/compare.log" 2>&1
-  echo "compare_backends exit $? after $(($(date +%s) - t0)) s"
+  echo "compare_backends exit $? after $(elapsed) s"
   tail -8 "$out/compare.log"
 fi
 
-if [ "${PAPER:-1}" != 0 ]; then
-  wait "$data_pid"
-  left=$((budget - ($(date +%s) - t0) - 20))
-  # The paper runs use the binary just tested, unless its GPU tests failed and a fallback build
-  # (build-device/fallback: gladius and its libgladius, from an earlier GPU-tested commit) was
-  # carried along.
-  trainer=build-device/gladius
-  if grep -q '^\[  FAILED  \]' "$out/gpu_tests.log" 2>/dev/null && [ -x build-device/fallback/gladius ]; then
-    trainer=build-device/fallback/gladius
-    echo "GPU tests failed: paper runs use build-device/fallback/gladius"
-  fi
-  if [ "$left" -gt 30 ]; then
-    LD_LIBRARY_PATH="$(dirname "$trainer"):$LD_LIBRARY_PATH" \
-      PHASE=train bash bench/paper_runs.sh "$trainer" "$paper" cuda "$left" \
-      >"$out/paper_train.log" 2>&1
-    tail -14 "$out/paper_train.log"
-    # One archive: the device call brings back only so many files.
-    (cd "$paper" && tar czf "$OUT_ABS/paper.tgz" summary.md ./*/*.log ./*/*/metrics.csv 2>/dev/null)
-  else
-    echo "paper runs: no time left ($left s)"
-  fi
-fi
 # The many small logs as one archive too (PyTorch's JSON lines, the sanitizer logs, ...).
 (cd "$OUT_ABS" && tar czf logs.tgz --exclude=logs.tgz --exclude=paper.tgz ./*.log ./*.jsonl ./*.err \
   ./*.txt 2>/dev/null)
-echo "done after $(($(date +%s) - t0)) s"
+echo "done after $(elapsed) s"

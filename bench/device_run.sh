@@ -6,7 +6,8 @@
 #   bench/device_run.sh [gtest filter for the sanitizer runs, default $SANITIZER_FILTER or fast
 #   cases that cover every kernel]
 #
-# Environment: REPS (benchmark repetitions, default 5), BENCH_FILTER (a benchmark regex),
+# Environment: STAGES (which of tests,sanitizers,bench,torch to run, comma-separated; default
+# all), REPS (benchmark repetitions, default 5), BENCH_FILTER (a benchmark regex),
 # BENCH_TIMEOUT / SANITIZER_TIMEOUT / TORCH_TIMEOUT (seconds), TORCH_ARGS (for
 # pytorch_reference.py), SKIP_TORCH (set: no PyTorch run).
 #
@@ -20,21 +21,27 @@ out=${OUT:-device-out}
 mkdir -p "$out"
 export LD_LIBRARY_PATH="$PWD/$build/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 status=0
+stages=",${STAGES:-tests,sanitizers,bench,torch},"
+stage() { [[ "$stages" == *",$1,"* ]]; }
 
 nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm \
   --format=csv | tee "$out/gpu.txt"
 git rev-parse HEAD 2>/dev/null | tee "$out/commit.txt" || true
 
-echo "== GPU tests"
-"$build/tests/gladius_gpu_tests" --gtest_output="json:$out/gpu_tests.json" 2>&1 |
-  tee "$out/gpu_tests.log" | tail -40
-[ "${PIPESTATUS[0]}" -eq 0 ] || status=1
+if stage tests; then
+  echo "== GPU tests"
+  "$build/tests/gladius_gpu_tests" --gtest_output="json:$out/gpu_tests.json" 2>&1 |
+    tee "$out/gpu_tests.log" | tail -40
+  [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
+fi
 
 # compute-sanitizer ships with the CUDA toolkit, which the GPU machine may lack.
 sanitizer=$(command -v compute-sanitizer || ls -d /usr/local/cuda*/bin/compute-sanitizer 2>/dev/null | head -1 || true)
 # Small shapes only: the sanitizers slow kernels down by 10-100x. Every kernel is covered.
 filter=${1:-${SANITIZER_FILTER:-'Shapes/CudaAscentGradientTest.*/2:Shapes/CudaAscentGradientTest.*/3:CudaAscentGradient.*:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/3:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/4:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/5:Shapes/CudaMlpTest.ForwardAndBackwardMatchCpu/7:CudaStepKernels.*:CudaBackendTest.BadShapesAreRefused:CudaBaselines.*LossMatchesCpu:CudaBaselines.AddToMatchesCpu'}}
-if [ -n "$sanitizer" ] && [ -x "$sanitizer" ]; then
+if ! stage sanitizers; then
+  :
+elif [ -n "$sanitizer" ] && [ -x "$sanitizer" ]; then
   for tool in memcheck racecheck; do
     echo "== compute-sanitizer --tool $tool"
     timeout "${SANITIZER_TIMEOUT:-150}" "$sanitizer" --tool "$tool" --error-exitcode 99 \
@@ -49,14 +56,18 @@ else
     tee "$out/sanitizer_skipped.txt"
 fi
 
-echo "== benchmarks"
-timeout "${BENCH_TIMEOUT:-240}" "$build/bench/gladius_gpu_bench" --benchmark_filter="${BENCH_FILTER:-.}" \
-  --benchmark_out="$out/gpu_bench.json" \
-  --benchmark_out_format=json --benchmark_repetitions=${REPS:-5} \
-  --benchmark_report_aggregates_only=true --benchmark_format=console 2>&1 |
-  tee "$out/gpu_bench.log" | grep -E 'median|^Benchmark|ERROR' | head -80
+if stage bench; then
+  echo "== benchmarks"
+  timeout "${BENCH_TIMEOUT:-240}" "$build/bench/gladius_gpu_bench" \
+    --benchmark_filter="${BENCH_FILTER:-.}" --benchmark_out="$out/gpu_bench.json" \
+    --benchmark_out_format=json --benchmark_repetitions=${REPS:-5} \
+    --benchmark_report_aggregates_only=true --benchmark_format=console 2>&1 |
+    tee "$out/gpu_bench.log" | grep -E 'median|^Benchmark|ERROR' | head -80
+fi
 
-if [ -n "${SKIP_TORCH:-}" ]; then
+if ! stage torch; then
+  :
+elif [ -n "${SKIP_TORCH:-}" ]; then
   echo "PyTorch reference skipped (SKIP_TORCH set)"
 elif python3 -c 'import torch; assert torch.cuda.is_available()' 2>/dev/null; then
   echo "== PyTorch reference"
