@@ -16,7 +16,8 @@
 #
 #   OUT=dir bench/device_full.sh [BUDGET_S=570]
 #
-# Environment: as bench/device_run.sh, plus RESERVE_S (default 200), COMPARE (set to 0: no
+# Environment: as bench/device_run.sh, plus RESERVE_S (default 200), PROFILE_TIMEOUT (default
+# 90), COMPARE (set to 0: no
 # CPU-vs-CUDA comparison), COMPARE_ITERS (default 400), PROFILE (set to 0: no profile) and PAPER
 # (set to 0: no paper runs).
 set -uo pipefail
@@ -76,7 +77,7 @@ echo "benchmarks exit $? after $(elapsed) s"
 grep -v '^\[' "$out/device_bench.log" | grep -E 'median|it/s|ERROR|ratio' | head -40
 
 if [ "${PROFILE:-1}" != 0 ]; then
-  OUT=$out timeout 90 bash bench/device_profile.sh >"$out/profile.log" 2>&1
+  OUT=$out timeout "${PROFILE_TIMEOUT:-90}" bash bench/device_profile.sh >"$out/profile.log" 2>&1
   echo "profile exit $? after $(elapsed) s"
   tail -30 "$out/profile.log"
 fi
