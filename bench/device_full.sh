@@ -17,9 +17,8 @@
 #   OUT=dir bench/device_full.sh [BUDGET_S=570]
 #
 # Environment: as bench/device_run.sh, plus RESERVE_S (default 200), PROFILE_TIMEOUT (default
-# 90), COMPARE (set to 0: no
-# CPU-vs-CUDA comparison), COMPARE_ITERS (default 400), PROFILE (set to 0: no profile) and PAPER
-# (set to 0: no paper runs).
+# 90), COMPARE (set to 0: no CPU-vs-CUDA comparison), COMPARE_ITERS (default 400), PROFILE (set
+# to 0: no profile) and PAPER (set to 0: no paper runs).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
