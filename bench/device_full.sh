@@ -4,10 +4,11 @@
 #   1. the GPU tests (bench/device_run.sh), while the paper runs' datasets are built on the CPU
 #      cores (bench/paper_runs.sh PHASE=data: no GPU);
 #   2. the paper runs' training (bench/paper_runs.sh PHASE=train), side by side with
-#      compute-sanitizer (correctness only: sharing the card does not matter to either);
+#      compute-sanitizer and an Nsight Compute profile of one iteration
+#      (bench/device_profile.sh): the sanitizers check correctness only, and of the profile
+#      only the per-kernel shapes, occupancy and stall reasons count, not its durations;
 #   3. alone on the card, so that their times are clean: the benchmarks and the PyTorch
-#      reference (bench/device_run.sh), an Nsight Compute profile of one iteration
-#      (bench/device_profile.sh) and the CPU-vs-CUDA training comparison
+#      reference (bench/device_run.sh) and the CPU-vs-CUDA training comparison
 #      (bench/compare_backends.sh). RESERVE_S seconds of the budget are kept for them.
 # The paper runs use the binary just tested, unless its GPU tests failed and a fallback build
 # (build-device/fallback: gladius and its libgladius, of an earlier GPU-tested commit) was
@@ -63,6 +64,12 @@ STAGES=sanitizers OUT=$out bash bench/device_run.sh >"$out/device_sanitizers.log
 echo "sanitizers exit $? after $(elapsed) s"
 grep -E "$summary" "$out/device_sanitizers.log" | head -20
 
+if [ "${PROFILE:-1}" != 0 ]; then
+  OUT=$out timeout "${PROFILE_TIMEOUT:-90}" bash bench/device_profile.sh >"$out/profile.log" 2>&1
+  echo "profile exit $? after $(elapsed) s"
+  tail -30 "$out/profile.log"
+fi
+
 if [ -n "${train_pid:-}" ]; then
   wait "$train_pid"
   echo "paper runs done after $(elapsed) s"
@@ -74,12 +81,6 @@ fi
 STAGES=bench,torch OUT=$out bash bench/device_run.sh >"$out/device_bench.log" 2>&1
 echo "benchmarks exit $? after $(elapsed) s"
 grep -v '^\[' "$out/device_bench.log" | grep -E 'median|it/s|ERROR|ratio' | head -40
-
-if [ "${PROFILE:-1}" != 0 ]; then
-  OUT=$out timeout "${PROFILE_TIMEOUT:-90}" bash bench/device_profile.sh >"$out/profile.log" 2>&1
-  echo "profile exit $? after $(elapsed) s"
-  tail -30 "$out/profile.log"
-fi
 
 if [ "${COMPARE:-1}" != 0 ]; then
   timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \
