@@ -12,8 +12,9 @@
 #      (bench/compare_backends.sh). RESERVE_S seconds of the budget are kept for them.
 # The paper runs use the binary just tested, unless its GPU tests failed and a fallback build
 # (build-device/fallback: gladius and its libgladius, of an earlier GPU-tested commit) was
-# carried. Results go to $OUT; the paper runs and the small logs also as paper.tgz and logs.tgz
-# there, since the device call brings back only so many files.
+# carried. The device call brings back only a few files (8 were seen), so the scripts write into
+# a scratch folder and $OUT receives four: logs.tgz (every log), paper.tgz (the paper runs),
+# gpu_tests.json and gpu_bench.json. The archives are written on exit, also after a timeout.
 #
 #   OUT=dir bench/device_full.sh [BUDGET_S=570]
 #
@@ -22,14 +23,25 @@
 # to 0: no profile) and PAPER (set to 0: no paper runs).
 set -uo pipefail
 cd "$(dirname "$0")/.."
-out=${OUT:-device-out}
+final=${OUT:-device-out}
 budget=${1:-570}
 reserve=${RESERVE_S:-200}
-mkdir -p "$out"
-OUT_ABS=$(cd "$out" && pwd)
+mkdir -p "$final"
+FINAL_ABS=$(cd "$final" && pwd)
+out=/tmp/gladius-device-logs
+rm -rf "$out" && mkdir -p "$out"
+OUT_ABS=$out
 t0=$(date +%s)
 elapsed() { echo $(($(date +%s) - t0)); }
 paper=/tmp/gladius-paper
+archive() {
+  (cd "$paper" 2>/dev/null &&
+    tar czf "$FINAL_ABS/paper.tgz" summary.md ./*/*.log ./*/*/metrics.csv 2>/dev/null)
+  (cd "$OUT_ABS" && tar czf "$FINAL_ABS/logs.tgz" . 2>/dev/null)
+  cp "$OUT_ABS"/gpu_tests.json "$OUT_ABS"/gpu_bench.json "$FINAL_ABS"/ 2>/dev/null
+}
+trap archive EXIT
+trap 'exit 143' TERM INT
 export LD_LIBRARY_PATH="$PWD/build-device/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 summary='^\[  (PASSED|FAILED|SKIPPED) |tests ran|compute-sanitizer|ERROR SUMMARY|RACECHECK SUMMARY|exit'
 
@@ -74,8 +86,6 @@ if [ -n "${train_pid:-}" ]; then
   wait "$train_pid"
   echo "paper runs done after $(elapsed) s"
   tail -14 "$out/paper_train.log"
-  # One archive: the device call brings back only so many files.
-  (cd "$paper" && tar czf "$OUT_ABS/paper.tgz" summary.md ./*/*.log ./*/*/metrics.csv 2>/dev/null)
 fi
 
 STAGES=bench,torch OUT=$out bash bench/device_run.sh >"$out/device_bench.log" 2>&1
@@ -89,7 +99,4 @@ if [ "${COMPARE:-1}" != 0 ]; then
   tail -8 "$out/compare.log"
 fi
 
-# The many small logs as one archive too (PyTorch's JSON lines, the sanitizer logs, ...).
-(cd "$OUT_ABS" && tar czf logs.tgz --exclude=logs.tgz --exclude=paper.tgz ./*.log ./*.jsonl ./*.err \
-  ./*.txt 2>/dev/null)
 echo "done after $(elapsed) s"

@@ -1,11 +1,11 @@
-// One xi step's gradient (DESIGN.md section 1, the ascent) in two launches instead of four:
+// One xi step's gradient (DESIGN.md section 1, the ascent) in three launches instead of five:
 //
 //   ascent_gradient_kernel: per batch tile, the xi forward (forward_layer_chain), then per row
 //     the ascent loss e^2, e = m V(s') - xi(s)[a], and its output gradient -2 e / B at the taken
 //     action (gladius::ascent_row, the CPU backend's function), then that gradient back down the
 //     layers (backward_data_chain), all on chip;
 //   mlp_weight_gradients: dW_l = G_l^T a_{l-1} and db_l with mlp_backward's deterministic
-//     slice-then-sum (kernels/mlp_backward.cu).
+//     slice-then-reduce (kernels/mlp_backward.cu), two launches.
 //
 // The numbers are those of mlp_forward + soft_bellman_ascent + mlp_backward: every row and
 // every weight-gradient sum runs the same products in the same order. The loss metric is summed
@@ -174,7 +174,7 @@ void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float*
   GLADIUS_CUDA_CHECK_LAUNCH();
 
   mlp_weight_gradients(shape, replicas, rows, input, input_replica_stride, hidden, delta,
-                       loss.grad_xi, grad_params, weight_partial, tickets, stream);
+                       loss.grad_xi, grad_params, weight_partial, stream);
 }
 
 }  // namespace gladius::kernels

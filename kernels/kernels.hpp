@@ -38,31 +38,26 @@ void mlp_forward(const MlpShape& shape, int replicas, int rows, const float* par
 // and the per-slice weight-gradient partial sums.
 std::size_t mlp_backward_workspace_floats(const MlpShape& shape, int replicas, int rows);
 
-// Device unsigneds of block tickets mlp_backward needs (one per weight-gradient tile and
-// replica), zero between launches (the kernel leaves them zero); launches that share them must
-// not overlap.
-int mlp_backward_tickets(const MlpShape& shape, int replicas);
-
 void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* params,
                   const float* input, std::size_t input_replica_stride, const float* hidden,
                   const float* grad_output, float* grad_params, float* grad_input, float* workspace,
-                  unsigned* tickets, cudaStream_t stream);
+                  cudaStream_t stream);
 
-// The weight and bias gradients of mlp_backward alone (its second launch), from the per-layer
-// output gradients `delta` (hidden-cache layout) and grad_output; `partial` is the slice scratch
-// of mlp_backward's workspace (after the delta part), `tickets` as mlp_backward's.
+// The weight and bias gradients of mlp_backward alone (its second and third launches), from the
+// per-layer output gradients `delta` (hidden-cache layout) and grad_output; `partial` is the
+// slice scratch of mlp_backward's workspace (after the delta part).
 void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const float* input,
                           std::size_t input_replica_stride, const float* hidden, const float* delta,
                           const float* grad_output, float* grad_params, float* partial,
-                          unsigned* tickets, cudaStream_t stream);
+                          cudaStream_t stream);
 
 // Floats of scratch ascent_gradient needs.
 std::size_t ascent_gradient_workspace_floats(const MlpShape& shape, int replicas, int rows);
 
 // mlp_forward (output xi_out, which must be loss.xi) + soft_bellman_ascent(loss) + mlp_backward
-// (grad_input none) of one xi step, in two kernels (kernels/ascent_gradient.cu). `tickets`
-// holds max(loss.replicas, mlp_backward_tickets(shape, loss.replicas)) device unsigneds, zero
-// between launches (the kernels leave them zero); launches that share them must not overlap.
+// (grad_input none) of one xi step, in three kernels (kernels/ascent_gradient.cu). `tickets`
+// holds loss.replicas device unsigneds, zero between launches (the kernel leaves them zero);
+// launches that share them must not overlap.
 void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float* params,
                      const float* input, std::size_t input_replica_stride, float* hidden,
                      float* xi_out, float* grad_params, float* workspace, unsigned* tickets,

@@ -4,16 +4,17 @@
 //   dW_l = G_l^T a_{l-1},   db_l = sum_n G_l[n],   G_{l-1} = (G_l W_l) * [a_{l-1} > 0]
 // and grad_input = G_1 W_1 (no ReLU on the input).
 //
-// Two launches:
+// Three launches:
 //   1. mlp_backward_data_kernel: the chain G_L -> G_1 (and grad_input) of a row tile in one
 //      kernel, the same shared-memory ping-pong as the forward; writes G_l of every hidden
 //      layer to the workspace in the hidden-cache layout.
-//   2. weight_grad_kernel: per (64 x 64 tile of dW_l, slice of kSliceRows rows, replica) a
+//   2. weight_grad_partial_kernel: per (64 x 64 tile of dW_l, slice of kSliceRows rows, replica) a
 //      register-tiled G^T a over the slice in a fixed order; tiles at input column 0 also sum
-//      db. Partial sums go to the workspace, one parameter block per (replica, slice). The last
-//      block of a tile to finish (a block ticket per tile and replica) sums the tile's partials
-//      in slice order into grad; a layer's first tile also zeroes the layer's padding floats.
-// Launch 2 is mlp_weight_gradients, which kernels/ascent_gradient.cu shares.
+//      db. Partial sums go to the workspace, one parameter block per (replica, slice).
+//   3. weight_grad_reduce_kernel: grad = sum over slices in slice order; padding floats = 0.
+// Launches 2 and 3 are mlp_weight_gradients, which kernels/ascent_gradient.cu shares. (Summing
+// the slices in the partial kernel's last block per tile, by block ticket, saved the third
+// launch but measured slower: see bench/RESULTS.md.)
 // No atomics: every sum has one fixed order, and the slicing depends on `rows` only, so a
 // replica's gradient has the same bits whatever the number of replicas beside it.
 #include <algorithm>
@@ -103,22 +104,11 @@ struct GradChunkStage {
 
 // Thread (tx, ty) owns outputs o0 + 4 ty + q and inputs i0 + 4 tx + k (q, k < 4), read from
 // the staged chunks as float4s. Every sum runs over the slice's rows in order.
-// grad[j] = sum over slices s = 0, 1, ... of partial[s][j] (from 0, in slice order), j one
-// replica's float.
-__device__ __forceinline__ float sum_slices(const float* partial, std::int64_t stride, int slices,
-                                            std::int64_t j) {
-  float sum = 0.0f;
-  for (int s = 0; s < slices; ++s) sum += __ldcg(partial + s * stride + j);
-  return sum;
-}
-
 __global__ void __launch_bounds__(kGradThreads* kGradThreads)
-    weight_grad_kernel(MlpShape shape, GradSources src, int rows, int slices,
-                       float* __restrict__ partial, float* __restrict__ grad,
-                       unsigned* __restrict__ tickets) {
+    weight_grad_partial_kernel(MlpShape shape, GradSources src, int rows, int slices,
+                               float* __restrict__ partial) {
   __shared__ __align__(16) float g_tile[kGradChunk][kGradTile];
   __shared__ __align__(16) float a_tile[kGradChunk][kGradTile];
-  __shared__ bool finishes;
 
   int l = 0;
   while (int(blockIdx.x) >= src.tile_begin[l + 1]) ++l;
@@ -164,45 +154,39 @@ __global__ void __launch_bounds__(kGradThreads* kGradThreads)
     }
   }
 
-  const std::int64_t w_off = shape.weight_offset[l], b_off = shape.bias_offset[l];
-  // f(j, v) for every parameter float j of the tile this thread owns, v its sum over the slice.
-  auto for_each_owned = [&](auto&& f) {
-#pragma unroll
-    for (int q = 0; q < kGradPerThread; ++q) {
-      const int o = o0 + kGradPerThread * ty + q;
-      if (o >= out) continue;
-#pragma unroll
-      for (int k = 0; k < kGradPerThread; ++k) {
-        const int i = i0 + kGradPerThread * tx + k;
-        if (i < in) f(w_off + std::int64_t(o) * in + i, acc[q][k]);
-      }
-      if (i0 == 0 && tx == 0) f(b_off + o, acc_bias[q]);
-    }
-  };
   float* dst = partial + (std::size_t(replica) * slices + slice) * shape.stride;
-  for_each_owned([&](std::int64_t j, float v) { dst[j] = v; });
-
-  // The tile's last slice block to finish sums all slices of the tile.
-  __threadfence();  // this block's partials are visible before it takes its ticket
-  __syncthreads();
-  unsigned* ticket = tickets + std::size_t(replica) * gridDim.x + blockIdx.x;
-  if (tid == 0) finishes = atomicAdd(ticket, 1u) == unsigned(slices) - 1;
-  __syncthreads();
-  if (!finishes) return;
-  __threadfence();
-  const float* mine = partial + std::size_t(replica) * slices * shape.stride;
-  float* g_out = grad + std::size_t(replica) * shape.stride;
-  for_each_owned(
-      [&](std::int64_t j, float) { g_out[j] = sum_slices(mine, shape.stride, slices, j); });
-  if (local == 0) {  // the layer's padding floats: after its weights and after its bias
-    const std::int64_t next = l + 1 < shape.num_layers ? shape.weight_offset[l + 1] : shape.stride;
-    for (std::int64_t j = w_off + std::int64_t(in) * out + tid; j < b_off;
-         j += kGradThreads * kGradThreads)
-      g_out[j] = 0.0f;
-    for (std::int64_t j = b_off + out + tid; j < next; j += kGradThreads * kGradThreads)
-      g_out[j] = 0.0f;
+#pragma unroll
+  for (int q = 0; q < kGradPerThread; ++q) {
+    const int o = o0 + kGradPerThread * ty + q;
+    if (o >= out) continue;
+#pragma unroll
+    for (int k = 0; k < kGradPerThread; ++k) {
+      const int i = i0 + kGradPerThread * tx + k;
+      if (i < in) dst[shape.weight_offset[l] + std::size_t(o) * in + i] = acc[q][k];
+    }
+    if (i0 == 0 && tx == 0) dst[shape.bias_offset[l] + o] = acc_bias[q];
   }
-  if (tid == 0) *ticket = 0;  // ready for the next launch
+}
+
+__global__ void weight_grad_reduce_kernel(MlpShape shape, int slices,
+                                          const float* __restrict__ partial,
+                                          float* __restrict__ grad) {
+  const std::int64_t j = std::int64_t(blockIdx.x) * blockDim.x + threadIdx.x;
+  if (j >= shape.stride) return;
+  const int replica = blockIdx.y;
+  bool real = false;  // padding floats were never written to `partial`
+  for (int l = 0; l < shape.num_layers; ++l) {
+    const std::int64_t w = shape.weight_offset[l], b = shape.bias_offset[l];
+    real |= (j >= w && j < w + std::int64_t(shape.in[l]) * shape.out[l]) ||
+            (j >= b && j < b + shape.out[l]);
+  }
+  float sum = 0.0f;
+  if (real) {
+    const float* p = partial + std::size_t(replica) * slices * shape.stride + j;
+#pragma unroll 4
+    for (int s = 0; s < slices; ++s) sum += p[std::size_t(s) * shape.stride];
+  }
+  grad[std::size_t(replica) * shape.stride + j] = sum;
 }
 
 }  // namespace
@@ -218,14 +202,6 @@ void configure_mlp_backward() {
   });
 }
 
-int mlp_backward_tickets(const MlpShape& shape, int replicas) {
-  int tiles = 0;
-  for (int l = 0; l < shape.num_layers; ++l)
-    tiles +=
-        ((shape.out[l] + kGradTile - 1) / kGradTile) * ((shape.in[l] + kGradTile - 1) / kGradTile);
-  return tiles * replicas;
-}
-
 std::size_t mlp_backward_workspace_floats(const MlpShape& shape, int replicas, int rows) {
   return std::size_t(replicas) * rows * shape.hidden_total +
          std::size_t(replicas) * slices_for(rows) * shape.stride;
@@ -234,7 +210,7 @@ std::size_t mlp_backward_workspace_floats(const MlpShape& shape, int replicas, i
 void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* params,
                   const float* input, std::size_t input_replica_stride, const float* hidden,
                   const float* grad_output, float* grad_params, float* grad_input, float* workspace,
-                  unsigned* tickets, cudaStream_t stream) {
+                  cudaStream_t stream) {
   const int layers = shape.num_layers;
   float* delta = workspace;
   float* partial = workspace + std::size_t(replicas) * rows * shape.hidden_total;
@@ -252,13 +228,13 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
   }
 
   mlp_weight_gradients(shape, replicas, rows, input, input_replica_stride, hidden, delta,
-                       grad_output, grad_params, partial, tickets, stream);
+                       grad_output, grad_params, partial, stream);
 }
 
 void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const float* input,
                           std::size_t input_replica_stride, const float* hidden, const float* delta,
                           const float* grad_output, float* grad_params, float* partial,
-                          unsigned* tickets, cudaStream_t stream) {
+                          cudaStream_t stream) {
   const int layers = shape.num_layers;
   GradSources src{};
   const std::int64_t cache_stride = std::int64_t(rows) * shape.hidden_total;
@@ -285,9 +261,15 @@ void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const f
   for (int l = layers; l < kMaxFusedLayers; ++l) src.tile_begin[l + 1] = src.tile_begin[l];
 
   const int slices = slices_for(rows);
-  weight_grad_kernel<<<dim3(src.tile_begin[layers], slices, replicas),
-                       dim3(kGradThreads, kGradThreads), 0, stream>>>(
-      shape, src, rows, slices, partial, grad_params, tickets);
+  weight_grad_partial_kernel<<<dim3(src.tile_begin[layers], slices, replicas),
+                               dim3(kGradThreads, kGradThreads), 0, stream>>>(shape, src, rows,
+                                                                              slices, partial);
+  GLADIUS_CUDA_CHECK_LAUNCH();
+
+  constexpr int kReduceThreads = 256;
+  const dim3 reduce_grid(unsigned((shape.stride + kReduceThreads - 1) / kReduceThreads), replicas);
+  weight_grad_reduce_kernel<<<reduce_grid, kReduceThreads, 0, stream>>>(shape, slices, partial,
+                                                                        grad_params);
   GLADIUS_CUDA_CHECK_LAUNCH();
 }
 

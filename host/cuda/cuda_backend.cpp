@@ -147,7 +147,9 @@ CudaBackend::CudaBackend(int device) : device_(device) {
   kernels::configure_ascent_gradient();
   GLADIUS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
   GLADIUS_CUDA_CHECK(cudaMalloc(reinterpret_cast<void**>(&adam_ticket_), sizeof(unsigned)));
-  GLADIUS_CUDA_CHECK(cudaMemset(adam_ticket_, 0, sizeof(unsigned)));
+  // On the stream the Adam kernels run on (see block_tickets).
+  GLADIUS_CUDA_CHECK(cudaMemsetAsync(adam_ticket_, 0, sizeof(unsigned), stream_));
+  GLADIUS_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }
 
 CudaBackend::~CudaBackend() {
@@ -235,13 +237,16 @@ float* CudaBackend::workspace(std::size_t floats) {
 
 unsigned* CudaBackend::block_tickets(int count) {
   if (count <= block_ticket_count_) return block_tickets_;
-  require_not_capturing("block_tickets (first use of a larger shape or replica count)");
+  require_not_capturing("block_tickets (first use of a larger replica count)");
   if (block_tickets_ != nullptr) retired_workspaces_.push_back(block_tickets_);
   block_tickets_ = nullptr;
   block_ticket_count_ = 0;
   GLADIUS_CUDA_CHECK(
       cudaMalloc(reinterpret_cast<void**>(&block_tickets_), std::size_t(count) * sizeof(unsigned)));
-  GLADIUS_CUDA_CHECK(cudaMemset(block_tickets_, 0, std::size_t(count) * sizeof(unsigned)));
+  // On the backend's stream: a non-blocking stream does not wait for the legacy default stream,
+  // so a plain cudaMemset could land after the first kernel that takes a ticket.
+  GLADIUS_CUDA_CHECK(
+      cudaMemsetAsync(block_tickets_, 0, std::size_t(count) * sizeof(unsigned), stream_));
   block_ticket_count_ = count;
   return block_tickets_;
 }
@@ -266,8 +271,7 @@ void CudaBackend::mlp_backward(const MlpLayout& layout, int replicas, int rows, 
   require_pointer(op, "grad_params", grad_params);
   float* scratch = workspace(kernels::mlp_backward_workspace_floats(shape, replicas, rows));
   kernels::mlp_backward(shape, replicas, rows, params, input, input_replica_stride, hidden,
-                        grad_output, grad_params, grad_input, scratch,
-                        block_tickets(kernels::mlp_backward_tickets(shape, replicas)), stream_);
+                        grad_output, grad_params, grad_input, scratch, stream_);
 }
 
 void CudaBackend::soft_bellman_descent(const DescentArgs& args) {
@@ -305,10 +309,8 @@ void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, 
                          ") must equal loss.actions (" + std::to_string(loss.actions) + ")");
   float* scratch =
       workspace(kernels::ascent_gradient_workspace_floats(shape, loss.replicas, loss.batch));
-  kernels::ascent_gradient(
-      shape, loss, params, input, input_replica_stride, hidden, output, grad_params, scratch,
-      block_tickets(std::max(loss.replicas, kernels::mlp_backward_tickets(shape, loss.replicas))),
-      stream_);
+  kernels::ascent_gradient(shape, loss, params, input, input_replica_stride, hidden, output,
+                           grad_params, scratch, block_tickets(loss.replicas), stream_);
 }
 
 void CudaBackend::cql_loss(const CqlArgs& args) {

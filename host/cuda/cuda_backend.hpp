@@ -62,9 +62,9 @@ class CudaBackend final : public Backend {
   // Scratch of at least `floats` floats, grown only outside graph capture. Outgrown buffers
   // stay alive until the backend dies: cached graphs may still point into them.
   float* workspace(std::size_t floats);
-  // At least `count` device unsigneds, zero, for the kernels' block tickets (which leave them
-  // zero; the stream orders their launches); grown only outside graph capture, like the
-  // workspace.
+  // At least `count` device unsigneds, zero, for the kernels' per-replica block tickets (which
+  // leave them zero; the stream orders their launches); grown only outside graph capture, like
+  // the workspace.
   unsigned* block_tickets(int count);
   void require_not_capturing(const char* operation) const;
 

@@ -109,6 +109,20 @@ AscentResult run_ascent_gradient(Backend& backend, const MlpLayout& layout, cons
   return out;
 }
 
+// The CPU backward of the xi network on the GPU's hidden cache and output gradient: the same
+// ReLU masks on both sides (tests/gpu/test_mlp_kernels.cpp says why that matters).
+std::vector<float> cpu_backward_on(Backend& cpu, const MlpLayout& layout, const AscentCase& c,
+                                   const AscentInputs& in, const AscentResult& gpu) {
+  auto params = upload(cpu, in.params);
+  auto input = upload(cpu, in.input);
+  auto hidden = upload(cpu, gpu.hidden.empty() ? std::vector<float>(1, 0.0f) : gpu.hidden);
+  auto grad_xi = upload(cpu, gpu.grad_xi);
+  auto grad_params = gpu_test::poisoned(cpu, std::size_t(c.replicas) * layout.stride());
+  cpu.mlp_backward(layout, c.replicas, c.batch, params.data(), input.data(), in.input_stride,
+                   hidden.data(), grad_xi.data(), grad_params.data(), nullptr);
+  return download(cpu, grad_params);
+}
+
 class CudaAscentGradientTest : public gpu_test::CudaVsCpu<::testing::TestWithParam<AscentCase>> {};
 
 TEST_P(CudaAscentGradientTest, MatchesCpuBackend) {
@@ -122,8 +136,8 @@ TEST_P(CudaAscentGradientTest, MatchesCpuBackend) {
   EXPECT_LE(relative_error(gpu.hidden, cpu.hidden), 1e-5);
   EXPECT_LE(relative_error(gpu.xi, cpu.xi), 1e-5);
   EXPECT_LE(relative_error(gpu.grad_xi, cpu.grad_xi), 1e-4);
-  EXPECT_LE(relative_error(gpu.grad_params, cpu.grad_params), 1e-4);
   EXPECT_LE(relative_error(gpu.metrics, cpu.metrics), 1e-5);
+  EXPECT_LE(relative_error(gpu.grad_params, cpu_backward_on(*cpu_, layout, c, in, gpu)), 1e-4);
   const std::vector<bool> pad = gpu_test::padding_mask(layout);
   for (int r = 0; r < c.replicas; ++r) {
     for (std::size_t j = 0; j < layout.stride(); ++j) {

@@ -53,9 +53,12 @@ MlpInputs random_inputs(const MlpLayout& layout, const MlpCase& c, std::mt19937_
   return in;
 }
 
-// Forward then backward on `backend`; every output starts as NaN.
+// Forward then backward on `backend`; every output starts as NaN. With backward_hidden, the
+// backward runs on that hidden cache instead of the forward's (result.hidden stays the
+// forward's).
 MlpResult run_mlp(Backend& backend, const MlpLayout& layout, int replicas, int rows,
-                  const MlpInputs& in, bool with_grad_input) {
+                  const MlpInputs& in, bool with_grad_input,
+                  const std::vector<float>* backward_hidden = nullptr) {
   const std::size_t R = replicas, n = rows;
   auto params = upload(backend, in.params);
   auto input = upload(backend, in.input);
@@ -67,11 +70,15 @@ MlpResult run_mlp(Backend& backend, const MlpLayout& layout, int replicas, int r
   auto grad_input = gpu_test::poisoned(backend, R * n * layout.spec().input_dim);
   backend.mlp_forward(layout, replicas, rows, params.data(), input.data(), in.input_stride,
                       hidden.data(), output.data());
+  MlpResult result;
+  result.hidden = download(backend, hidden.data(), R * n * layout.hidden_total());
+  if (backward_hidden != nullptr && !backward_hidden->empty()) {
+    backend.copy_to_device(hidden.data(), backward_hidden->data(),
+                           backward_hidden->size() * sizeof(float));
+  }
   backend.mlp_backward(layout, replicas, rows, params.data(), input.data(), in.input_stride,
                        hidden.data(), grad_output.data(), grad_params.data(),
                        with_grad_input ? grad_input.data() : nullptr);
-  MlpResult result;
-  result.hidden = download(backend, hidden.data(), R * n * layout.hidden_total());
   result.output = download(backend, output);
   result.grad_params = download(backend, grad_params);
   if (with_grad_input) result.grad_input = download(backend, grad_input);
@@ -98,7 +105,12 @@ TEST_P(CudaMlpTest, ForwardAndBackwardMatchCpu) {
   std::mt19937_64 rng(seed_);
   const MlpInputs in = random_inputs(layout, c, rng);
   const MlpResult gpu = run_mlp(*cuda_, layout, c.replicas, c.rows, in, true);
-  const MlpResult cpu = run_mlp(*cpu_, layout, c.replicas, c.rows, in, true);
+  // The CPU backward runs on the GPU's hidden cache. Where a pre-activation lies within rounding
+  // of zero the two forwards may disagree on its ReLU, and a backward through another mask
+  // differs by far more than rounding. On the device, the two largest R = 5 shapes once showed
+  // 2e-4 to 5e-3 relative gradient errors in replica 0's lower layers alone while the forwards
+  // agreed to 1e-5: what one flipped unit does. With the same masks both compute one function.
+  const MlpResult cpu = run_mlp(*cpu_, layout, c.replicas, c.rows, in, true, &gpu.hidden);
 
   EXPECT_LE(relative_error(gpu.output, cpu.output), 1e-5) << "output";
   if (layout.hidden_total() > 0) {
