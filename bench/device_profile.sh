@@ -8,7 +8,10 @@
 #
 #   OUT=dir bench/device_profile.sh [BENCH_CASE=2/1] [SKIP=1000] [COUNT=50]
 #
-# Clocks are left as they are (--clock-control none): the card is shared.
+# Clocks are left as they are (--clock-control none): the card is shared. NCU_SECTIONS (space-
+# separated) picks the report sections; each one costs replays of every kernel. The default four
+# took more than 50 s for 50 kernels with two more sections (SchedulerStats,
+# MemoryWorkloadAnalysis), so give the profile at least 120 s.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
@@ -19,9 +22,11 @@ if [ -z "$ncu" ] || [ ! -x "$ncu" ]; then
   echo "ncu not found: no profile" | tee "$out/ncu_skipped.txt"
   exit 0
 fi
-"$ncu" --clock-control none --launch-skip "${3:-1000}" --launch-count "${4:-50}" \
-  --section SpeedOfLight --section Occupancy --section LaunchStats --section WarpStateStats \
-  --section SchedulerStats --section MemoryWorkloadAnalysis \
+sections=()
+for name in ${NCU_SECTIONS:-SpeedOfLight Occupancy LaunchStats WarpStateStats}; do
+  sections+=(--section "$name")
+done
+"$ncu" --clock-control none --launch-skip "${3:-1000}" --launch-count "${4:-50}" "${sections[@]}" \
   build-device/bench/gladius_gpu_bench --benchmark_filter="BM_OffGladiusIteration/${1:-2/1}/" >"$out/ncu_iteration.txt" 2>&1
 echo "ncu exit $?"
 grep -E '^  [a-z_]+.*\(|Duration|Achieved Occupancy|Issue Slots Busy|Registers Per|Compute \(SM\) Throughput' \
