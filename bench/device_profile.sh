@@ -9,9 +9,9 @@
 #   OUT=dir bench/device_profile.sh [BENCH_CASE=2/1] [SKIP=1000] [COUNT=50]
 #
 # Clocks are left as they are (--clock-control none): the card is shared. NCU_SECTIONS (space-
-# separated) picks the report sections; each one costs replays of every kernel. The default four
-# took more than 50 s for 50 kernels with two more sections (SchedulerStats,
-# MemoryWorkloadAnalysis), so give the profile at least 120 s.
+# separated) picks the report sections; each one costs replays of every kernel. With six
+# sections (these four, SchedulerStats and MemoryWorkloadAnalysis) 50 kernels took more than
+# 50 s, so give the profile at least 120 s.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
