@@ -1,14 +1,43 @@
 // Episode returns of a policy and their statistics.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "gladius/evaluation.hpp"
 #include "host/eval/episode_runner.hpp"
 
 namespace gladius {
+namespace {
+
+// The returns and lengths of `total` episodes, episode k in slot k, as run_episodes plays them;
+// hooks() starts exactly `total` episodes.
+struct EpisodeTally {
+  explicit EpisodeTally(std::int64_t episodes)
+      : returns(static_cast<std::size_t>(episodes), 0.0),
+        lengths(static_cast<std::size_t>(episodes), 0),
+        total(episodes) {}
+
+  eval::EpisodeHooks hooks() {
+    eval::EpisodeHooks h;
+    h.may_start = [this] { return started < total ? (++started, true) : false; };
+    h.on_step = [this](const eval::StepRecord& r) {
+      returns[static_cast<std::size_t>(r.episode)] += r.reward;
+      ++lengths[static_cast<std::size_t>(r.episode)];
+    };
+    return h;
+  }
+
+  std::vector<double> returns;
+  std::vector<std::int64_t> lengths;
+  std::int64_t total;
+  std::int64_t started = 0;
+};
+
+}  // namespace
 
 EvaluationSummary summarize_episodes(std::vector<double> returns,
                                      std::vector<std::int64_t> lengths) {
@@ -37,18 +66,9 @@ EvaluationSummary evaluate_policy(std::string_view env_id, BatchPolicy& policy, 
     throw std::invalid_argument("evaluation needs at least 1 episode, got " +
                                 std::to_string(episodes));
   }
-  const auto n = static_cast<std::size_t>(episodes);
-  std::vector<double> returns(n, 0.0);
-  std::vector<std::int64_t> lengths(n, 0);
-  std::int64_t started = 0;
-  eval::EpisodeHooks hooks;
-  hooks.may_start = [&] { return started < episodes ? (++started, true) : false; };
-  hooks.on_step = [&](const eval::StepRecord& r) {
-    returns[static_cast<std::size_t>(r.episode)] += r.reward;
-    ++lengths[static_cast<std::size_t>(r.episode)];
-  };
-  eval::run_episodes(env_id, policy, episodes, seed, hooks);
-  return summarize_episodes(std::move(returns), std::move(lengths));
+  EpisodeTally tally(episodes);
+  eval::run_episodes(env_id, policy, episodes, seed, tally.hooks());
+  return summarize_episodes(std::move(tally.returns), std::move(tally.lengths));
 }
 
 std::vector<EvaluationSummary> evaluate_replica_policies(std::string_view env_id,
@@ -64,19 +84,13 @@ std::vector<EvaluationSummary> evaluate_replica_policies(std::string_view env_id
                                 std::to_string(policy.num_slots()) + " slots, expected " +
                                 std::to_string(total) + " (replicas x episodes)");
   }
-  const auto n = static_cast<std::size_t>(total);
-  std::vector<double> returns(n, 0.0);
-  std::vector<std::int64_t> lengths(n, 0);
-  std::int64_t started = 0;
-  eval::EpisodeHooks hooks;
   // Every copy takes one episode at the start (copy k plays episode k, in slot k) and no more.
-  hooks.may_start = [&] { return started < total ? (++started, true) : false; };
+  EpisodeTally tally(total);
+  eval::EpisodeHooks hooks = tally.hooks();
   hooks.seed_of = [&](std::int64_t k) { return seed + static_cast<std::uint64_t>(k % episodes); };
-  hooks.on_step = [&](const eval::StepRecord& r) {
-    returns[static_cast<std::size_t>(r.episode)] += r.reward;
-    ++lengths[static_cast<std::size_t>(r.episode)];
-  };
   eval::run_episodes(env_id, policy, static_cast<int>(total), seed, hooks);
+  const std::vector<double>& returns = tally.returns;
+  const std::vector<std::int64_t>& lengths = tally.lengths;
   std::vector<EvaluationSummary> out;
   const auto e = static_cast<std::ptrdiff_t>(episodes);
   for (std::ptrdiff_t r = 0; r < replicas; ++r) {
