@@ -15,6 +15,7 @@
 
 #include "gladius/soft_bellman.hpp"
 #include "kernels/cuda_check.hpp"
+#include "kernels/fused_launch.cuh"
 #include "kernels/fused_layer_chain.cuh"
 #include "kernels/kernels.hpp"
 #include "kernels/tile_matmul.cuh"
@@ -57,8 +58,7 @@ __global__ void __launch_bounds__(kTileThreads)
   float* act_next = memory.act_next;
 
   const int rows = loss.batch, actions = loss.actions;
-  const TilePlace place{rows, int(blockIdx.y), int(blockIdx.x) * kRows,
-                        min(kRows, rows - int(blockIdx.x) * kRows)};
+  const TilePlace place = this_block_tile<kRows>(rows);
   const int r = place.replica;
   const float* p = params + r * shape.stride;
   const int last = shape.num_layers - 1;
@@ -138,14 +138,8 @@ __global__ void __launch_bounds__(kTileThreads)
 }  // namespace
 
 void configure_ascent_gradient() {
-  MlpShape widest;
-  widest.max_width = kMaxFusedWidth;
-  for_each_tile_rows([&](auto rows) {
-    constexpr int kRows = decltype(rows)::value;
-    GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(ascent_gradient_kernel<kRows>,
-                                            cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                            int(mlp_shared_bytes(widest, kRows))));
-  });
+  allow_fused_shared_memory(
+      [](auto tile) { return ascent_gradient_kernel<decltype(tile)::value>; });
 }
 
 std::size_t ascent_gradient_workspace_floats(const MlpShape& shape, int replicas, int rows) {
@@ -162,16 +156,12 @@ void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float*
   float* weight_partial = workspace + std::size_t(replicas) * rows * shape.hidden_total;
   float* loss_partial = workspace + mlp_backward_workspace_floats(shape, replicas, rows);
 
-  const int tile_rows = mlp_tile_rows(replicas, rows);
-  const dim3 grid((rows + tile_rows - 1) / tile_rows, replicas);
-  const dim3 block(kThreadsX, kThreadsY);
-  const std::size_t bytes = mlp_shared_bytes(shape, tile_rows);
-  with_tile_rows(tile_rows, [&](auto tile) {
-    ascent_gradient_kernel<decltype(tile)::value>
-        <<<grid, block, bytes, stream>>>(shape, loss, params, input, input_replica_stride, hidden,
-                                         xi_out, delta, loss_partial, tickets);
-  });
-  GLADIUS_CUDA_CHECK_LAUNCH();
+  launch_fused_tiles(
+      shape, replicas, rows, [&](auto tile, dim3 grid, dim3 block, std::size_t bytes) {
+        ascent_gradient_kernel<decltype(tile)::value>
+            <<<grid, block, bytes, stream>>>(shape, loss, params, input, input_replica_stride,
+                                             hidden, xi_out, delta, loss_partial, tickets);
+      });
 
   mlp_weight_gradients(shape, replicas, rows, input, input_replica_stride, hidden, delta,
                        loss.grad_xi, grad_params, weight_partial, stream);

@@ -21,6 +21,13 @@ struct TilePlace {
   int valid;
 };
 
+// The tile of this block of a fused kernel's (row tiles, replicas) grid.
+template <int kRows>
+__device__ inline TilePlace this_block_tile(int rows) {
+  const int row0 = int(blockIdx.x) * kRows;
+  return TilePlace{rows, int(blockIdx.y), row0, min(kRows, rows - row0)};
+}
+
 // act (in): the tile's inputs, padded as load_padded_tile leaves them. Runs
 //   z_l = a_{l-1} W_l^T + b_l,  a_l = relu(z_l) (hidden layers),  y = z_L
 // writing every hidden a_l to the hidden cache (R x rows x hidden_total, layer l at

@@ -20,6 +20,7 @@
 #include <algorithm>
 
 #include "kernels/cuda_check.hpp"
+#include "kernels/fused_launch.cuh"
 #include "kernels/fused_layer_chain.cuh"
 #include "kernels/kernels.hpp"
 #include "kernels/tile_matmul.cuh"
@@ -49,8 +50,7 @@ __global__ void __launch_bounds__(kTileThreads)
   float* act = memory.act;            // this layer's input tile
   float* act_next = memory.act_next;  // its output (the next layer's input)
 
-  const TilePlace place{rows, int(blockIdx.y), int(blockIdx.x) * kRows,
-                        min(kRows, rows - int(blockIdx.x) * kRows)};
+  const TilePlace place = this_block_tile<kRows>(rows);
   const float* p = params + place.replica * shape.stride;
   const int last = shape.num_layers - 1;
   const int lowest = grad_input != nullptr ? 0 : 1;
@@ -192,14 +192,8 @@ __global__ void weight_grad_reduce_kernel(MlpShape shape, int slices,
 }  // namespace
 
 void configure_mlp_backward() {
-  MlpShape widest;
-  widest.max_width = kMaxFusedWidth;
-  for_each_tile_rows([&](auto rows) {
-    constexpr int kRows = decltype(rows)::value;
-    GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_backward_data_kernel<kRows>,
-                                            cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                            int(mlp_shared_bytes(widest, kRows))));
-  });
+  allow_fused_shared_memory(
+      [](auto tile) { return mlp_backward_data_kernel<decltype(tile)::value>; });
 }
 
 std::size_t mlp_backward_workspace_floats(const MlpShape& shape, int replicas, int rows) {
@@ -216,15 +210,11 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
   float* partial = workspace + std::size_t(replicas) * rows * shape.hidden_total;
 
   if (layers > 1 || grad_input != nullptr) {
-    const int tile_rows = mlp_tile_rows(replicas, rows);
-    const dim3 grid((rows + tile_rows - 1) / tile_rows, replicas);
-    const dim3 block(kThreadsX, kThreadsY);
-    const std::size_t bytes = mlp_shared_bytes(shape, tile_rows);
-    with_tile_rows(tile_rows, [&](auto tile) {
-      mlp_backward_data_kernel<decltype(tile)::value><<<grid, block, bytes, stream>>>(
-          shape, rows, params, hidden, grad_output, delta, grad_input);
-    });
-    GLADIUS_CUDA_CHECK_LAUNCH();
+    launch_fused_tiles(
+        shape, replicas, rows, [&](auto tile, dim3 grid, dim3 block, std::size_t bytes) {
+          mlp_backward_data_kernel<decltype(tile)::value><<<grid, block, bytes, stream>>>(
+              shape, rows, params, hidden, grad_output, delta, grad_input);
+        });
   }
 
   mlp_weight_gradients(shape, replicas, rows, input, input_replica_stride, hidden, delta,

@@ -10,6 +10,7 @@
 #include <algorithm>
 
 #include "kernels/cuda_check.hpp"
+#include "kernels/fused_launch.cuh"
 #include "kernels/fused_layer_chain.cuh"
 #include "kernels/kernels.hpp"
 #include "kernels/tile_matmul.cuh"
@@ -28,8 +29,7 @@ __global__ void __launch_bounds__(kTileThreads)
   float* act = memory.act;            // this layer's input tile
   float* act_next = memory.act_next;  // its output (the next layer's input)
 
-  const TilePlace place{rows, int(blockIdx.y), int(blockIdx.x) * kRows,
-                        min(kRows, rows - int(blockIdx.x) * kRows)};
+  const TilePlace place = this_block_tile<kRows>(rows);
   const float* p = params + place.replica * shape.stride;
   WeightChunkPipeline<false> weights(shape, p, 0, shape.num_layers - 1, memory.w_ring,
                                      shape.max_width);
@@ -57,28 +57,17 @@ std::size_t mlp_shared_bytes(const MlpShape& shape, int tile_rows) {
 }
 
 void configure_mlp_forward() {
-  MlpShape widest;
-  widest.max_width = kMaxFusedWidth;
-  for_each_tile_rows([&](auto rows) {
-    constexpr int kRows = decltype(rows)::value;
-    GLADIUS_CUDA_CHECK(cudaFuncSetAttribute(mlp_forward_kernel<kRows>,
-                                            cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                            int(mlp_shared_bytes(widest, kRows))));
-  });
+  allow_fused_shared_memory([](auto tile) { return mlp_forward_kernel<decltype(tile)::value>; });
 }
 
 void mlp_forward(const MlpShape& shape, int replicas, int rows, const float* params,
                  const float* input, std::size_t input_replica_stride, float* hidden, float* output,
                  cudaStream_t stream) {
-  const int tile_rows = mlp_tile_rows(replicas, rows);
-  const dim3 grid((rows + tile_rows - 1) / tile_rows, replicas);
-  const dim3 block(kThreadsX, kThreadsY);
-  const std::size_t bytes = mlp_shared_bytes(shape, tile_rows);
-  with_tile_rows(tile_rows, [&](auto tile) {
-    mlp_forward_kernel<decltype(tile)::value><<<grid, block, bytes, stream>>>(
-        shape, rows, params, input, input_replica_stride, hidden, output);
-  });
-  GLADIUS_CUDA_CHECK_LAUNCH();
+  launch_fused_tiles(shape, replicas, rows,
+                     [&](auto tile, dim3 grid, dim3 block, std::size_t bytes) {
+                       mlp_forward_kernel<decltype(tile)::value><<<grid, block, bytes, stream>>>(
+                           shape, rows, params, input, input_replica_stride, hidden, output);
+                     });
 }
 
 }  // namespace gladius::kernels
