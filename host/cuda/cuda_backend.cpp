@@ -146,10 +146,7 @@ CudaBackend::CudaBackend(int device) : device_(device) {
   kernels::configure_mlp_backward();
   kernels::configure_ascent_gradient();
   GLADIUS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
-  GLADIUS_CUDA_CHECK(cudaMalloc(reinterpret_cast<void**>(&adam_ticket_), sizeof(unsigned)));
-  // On the stream the Adam kernels run on (see block_tickets).
-  GLADIUS_CUDA_CHECK(cudaMemsetAsync(adam_ticket_, 0, sizeof(unsigned), stream_));
-  GLADIUS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  block_tickets(1);  // Adam's, so that even its first launch may be inside a graph capture
 }
 
 CudaBackend::~CudaBackend() {
@@ -157,7 +154,6 @@ CudaBackend::~CudaBackend() {
   cudaStreamSynchronize(stream_);
   for (auto& [key, exec] : graphs_) cudaGraphExecDestroy(exec);
   cudaFree(workspace_);
-  cudaFree(adam_ticket_);
   cudaFree(block_tickets_);
   for (void* old : retired_workspaces_) cudaFree(old);
   cudaStreamDestroy(stream_);
@@ -302,11 +298,7 @@ void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, 
       mlp_pass_shape(op, layout, loss.replicas, loss.batch, params, input, hidden);
   require_pointer(op, "output", output);
   require_pointer(op, "grad_params", grad_params);
-  if (loss.xi != output)
-    bad_argument(op, "loss.xi must be the forward's output buffer (the loss reads xi(s) from it)");
-  if (shape.out[shape.num_layers - 1] != loss.actions)
-    bad_argument(op, "the layout's output_dim (" + std::to_string(shape.out[shape.num_layers - 1]) +
-                         ") must equal loss.actions (" + std::to_string(loss.actions) + ")");
+  require_ascent_gradient_buffers(layout, output, loss);
   float* scratch =
       workspace(kernels::ascent_gradient_workspace_floats(shape, loss.replicas, loss.batch));
   kernels::ascent_gradient(shape, loss, params, input, input_replica_stride, hidden, output,
@@ -355,7 +347,7 @@ void CudaBackend::adam_step(const AdamArgs& args) {
   require_pointer(op, "v", args.v);
   require_pointer(op, "step_size", args.step_size);
   require_pointer(op, "step", args.step);
-  kernels::adam_step(args, adam_ticket_, stream_);
+  kernels::adam_step(args, block_tickets(1), stream_);
 }
 
 void CudaBackend::sample_transitions(const DatasetView& data, const SampleArgs& args) {

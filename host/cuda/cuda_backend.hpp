@@ -62,9 +62,10 @@ class CudaBackend final : public Backend {
   // Scratch of at least `floats` floats, grown only outside graph capture. Outgrown buffers
   // stay alive until the backend dies: cached graphs may still point into them.
   float* workspace(std::size_t floats);
-  // At least `count` device unsigneds, zero, for the kernels' per-replica block tickets (which
-  // leave them zero; the stream orders their launches); grown only outside graph capture, like
-  // the workspace.
+  // At least `count` device unsigneds, zero, for the kernels' block tickets (Adam's one, the
+  // ascent gradient's one per replica). Every such kernel leaves them zero and the stream orders
+  // the launches, so they share one buffer; grown only outside graph capture, like the
+  // workspace.
   unsigned* block_tickets(int count);
   void require_not_capturing(const char* operation) const;
 
@@ -75,7 +76,6 @@ class CudaBackend final : public Backend {
   void* workspace_ = nullptr;
   std::size_t workspace_floats_ = 0;
   std::vector<void*> retired_workspaces_;
-  unsigned* adam_ticket_ = nullptr;  // kernels::adam_step's block ticket, zero between launches
   unsigned* block_tickets_ = nullptr;
   int block_ticket_count_ = 0;
   std::map<std::string, cudaGraphExec_t, std::less<>> graphs_;

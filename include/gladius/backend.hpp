@@ -267,6 +267,12 @@ class Backend {
     return array;
   }
 
+ protected:
+  // What ascent_gradient needs of its arguments beyond what its three operations check: output
+  // is loss.xi, and the layout's outputs are the loss's actions. Throws std::invalid_argument.
+  static void require_ascent_gradient_buffers(const MlpLayout& layout, const float* output,
+                                              const AscentArgs& loss);
+
  private:
   friend class DeviceBuffer;
   virtual void release(void* data) noexcept = 0;
