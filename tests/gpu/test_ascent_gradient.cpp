@@ -123,14 +123,20 @@ std::vector<float> cpu_backward_on(Backend& cpu, const MlpLayout& layout, const 
   return download(cpu, grad_params);
 }
 
-class CudaAscentGradientTest : public gpu_test::CudaVsCpu<::testing::TestWithParam<AscentCase>> {};
+class CudaAscentGradientTest : public gpu_test::CudaVsCpu<::testing::TestWithParam<AscentCase>> {
+ protected:
+  const AscentCase& c = GetParam();
+  const MlpLayout layout{MlpSpec{c.input_dim, c.hidden, c.actions}};
+  // Fresh random inputs of the case, from the test's seed.
+  AscentInputs fresh_inputs() {
+    std::mt19937_64 rng(seed_);
+    return random_inputs(layout, c, rng);
+  }
+};
 
 TEST_P(CudaAscentGradientTest, MatchesCpuBackend) {
-  const AscentCase& c = GetParam();
   SCOPED_TRACE("seed " + std::to_string(seed_));
-  std::mt19937_64 rng(seed_);
-  const MlpLayout layout(MlpSpec{c.input_dim, c.hidden, c.actions});
-  const AscentInputs in = random_inputs(layout, c, rng);
+  const AscentInputs in = fresh_inputs();
   const AscentResult gpu = run_ascent_gradient(*cuda_, layout, c, in);
   const AscentResult cpu = run_ascent_gradient(*cpu_, layout, c, in);
   EXPECT_LE(relative_error(gpu.hidden, cpu.hidden), 1e-5);
@@ -149,11 +155,8 @@ TEST_P(CudaAscentGradientTest, MatchesCpuBackend) {
 }
 
 TEST_P(CudaAscentGradientTest, FusedEqualsUnfusedBitForBit) {
-  const AscentCase& c = GetParam();
   SCOPED_TRACE("seed " + std::to_string(seed_));
-  std::mt19937_64 rng(seed_);
-  const MlpLayout layout(MlpSpec{c.input_dim, c.hidden, c.actions});
-  const AscentInputs in = random_inputs(layout, c, rng);
+  const AscentInputs in = fresh_inputs();
   const AscentResult fused = run_ascent_gradient(*cuda_, layout, c, in, true);
   const AscentResult unfused = run_ascent_gradient(*cuda_, layout, c, in, false);
   EXPECT_TRUE(bit_equal(fused.hidden, unfused.hidden));
