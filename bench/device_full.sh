@@ -20,7 +20,10 @@
 #
 # Environment: as bench/device_run.sh, plus RESERVE_S (default 200), PROFILE_TIMEOUT (default
 # 90), COMPARE (set to 0: no CPU-vs-CUDA comparison), COMPARE_ITERS (default 400), PROFILE (set
-# to 0: no profile) and PAPER (set to 0: no paper runs).
+# to 0: no profile), SANITIZE (set to 0: no compute-sanitizer runs), PAPER (set to 0: no paper runs) and NEXT (a second build's folder, as
+# bench/device_run.sh's VARIANT, e.g. build-device/next: its GPU tests run after the main
+# ones, the profile is of it, and its benchmarks run right after the main build's, in the same
+# call on the same card, so that the two compare; its logs are under next/ in logs.tgz).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 final=${OUT:-device-out}
@@ -53,6 +56,13 @@ fi
 STAGES=tests OUT=$out bash bench/device_run.sh >"$out/device_tests.log" 2>&1
 echo "GPU tests exit $? after $(elapsed) s"
 grep -E "$summary" "$out/device_tests.log" | head -20
+next=${NEXT:-}
+if [ -n "$next" ]; then
+  mkdir -p "$out/next"
+  VARIANT=$next STAGES=tests OUT=$out/next bash bench/device_run.sh >"$out/next/device_tests.log" 2>&1
+  echo "$next GPU tests exit $? after $(elapsed) s"
+  grep -E "$summary" "$out/next/device_tests.log" | head -20
+fi
 
 if [ "${PAPER:-1}" != 0 ]; then
   wait "$data_pid"
@@ -72,12 +82,14 @@ if [ "${PAPER:-1}" != 0 ]; then
   fi
 fi
 
-STAGES=sanitizers OUT=$out bash bench/device_run.sh >"$out/device_sanitizers.log" 2>&1
-echo "sanitizers exit $? after $(elapsed) s"
-grep -E "$summary" "$out/device_sanitizers.log" | head -20
+if [ "${SANITIZE:-1}" != 0 ]; then
+  VARIANT=$next STAGES=sanitizers OUT=$out bash bench/device_run.sh >"$out/device_sanitizers.log" 2>&1
+  echo "sanitizers exit $? after $(elapsed) s"
+  grep -E "$summary" "$out/device_sanitizers.log" | head -20
+fi
 
 if [ "${PROFILE:-1}" != 0 ]; then
-  OUT=$out timeout "${PROFILE_TIMEOUT:-90}" bash bench/device_profile.sh >"$out/profile.log" 2>&1
+  VARIANT=$next OUT=$out timeout "${PROFILE_TIMEOUT:-90}" bash bench/device_profile.sh >"$out/profile.log" 2>&1
   echo "profile exit $? after $(elapsed) s"
   tail -30 "$out/profile.log"
 fi
@@ -88,9 +100,20 @@ if [ -n "${train_pid:-}" ]; then
   tail -14 "$out/paper_train.log"
 fi
 
-STAGES=bench,torch OUT=$out bash bench/device_run.sh >"$out/device_bench.log" 2>&1
-echo "benchmarks exit $? after $(elapsed) s"
-grep -v '^\[' "$out/device_bench.log" | grep -E 'median|it/s|ERROR|ratio' | head -40
+stages=bench,torch
+if [ -n "$next" ]; then
+  STAGES=bench OUT=$out bash bench/device_run.sh >"$out/device_bench.log" 2>&1
+  echo "benchmarks exit $? after $(elapsed) s"
+  grep -v '^\[' "$out/device_bench.log" | grep -E 'median|ERROR' | head -40
+  cp "$out/gpu_bench.json" "$out/main_bench.json" 2>/dev/null
+  stages=bench,torch
+  bench_out=$out/next
+  export VARIANT=$next
+fi
+STAGES=$stages OUT=${bench_out:-$out} bash bench/device_run.sh >"${bench_out:-$out}/device_bench.log" 2>&1
+echo "benchmarks ${next:+of $next }exit $? after $(elapsed) s"
+grep -v '^\[' "${bench_out:-$out}/device_bench.log" | grep -E 'median|it/s|ERROR|ratio' | head -40
+unset VARIANT
 
 if [ "${COMPARE:-1}" != 0 ]; then
   timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \

@@ -17,6 +17,11 @@ cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
 mkdir -p "$out"
 export LD_LIBRARY_PATH="$PWD/build-device/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+bench_bin=build-device/bench/gladius_gpu_bench
+if [ -n "${VARIANT:-}" ]; then  # another build's bench and libgladius (bench/device_run.sh)
+  bench_bin=$VARIANT/gladius_gpu_bench
+  export LD_LIBRARY_PATH="$PWD/$VARIANT:$LD_LIBRARY_PATH"
+fi
 ncu=$(command -v ncu || ls -d /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1 || true)
 if [ -z "$ncu" ] || [ ! -x "$ncu" ]; then
   echo "ncu not found: no profile" | tee "$out/ncu_skipped.txt"
@@ -27,7 +32,7 @@ for name in ${NCU_SECTIONS:-SpeedOfLight Occupancy LaunchStats WarpStateStats}; 
   sections+=(--section "$name")
 done
 "$ncu" --clock-control none --launch-skip "${3:-1000}" --launch-count "${4:-50}" "${sections[@]}" \
-  build-device/bench/gladius_gpu_bench --benchmark_filter="BM_OffGladiusIteration/${1:-2/1}/" >"$out/ncu_iteration.txt" 2>&1
+  "$bench_bin" --benchmark_filter="BM_OffGladiusIteration/${1:-2/1}/" >"$out/ncu_iteration.txt" 2>&1
 echo "ncu exit $?"
 grep -E '^  [a-z_]+.*\(|Duration|Achieved Occupancy|Issue Slots Busy|Registers Per|Compute \(SM\) Throughput' \
   "$out/ncu_iteration.txt" | head -60

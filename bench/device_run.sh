@@ -9,7 +9,9 @@
 # Environment: STAGES (which of tests,sanitizers,bench,torch to run, comma-separated; default
 # all), REPS (benchmark repetitions, default 5), BENCH_FILTER (a benchmark regex),
 # BENCH_TIMEOUT / SANITIZER_TIMEOUT / TORCH_TIMEOUT (seconds), TORCH_ARGS (for
-# pytorch_reference.py), SKIP_TORCH (set: no PyTorch run).
+# pytorch_reference.py), SKIP_TORCH (set: no PyTorch run), VARIANT (a folder holding another
+# build's gladius_gpu_tests, gladius_gpu_bench and libgladius.so.0, e.g. build-device/next: its
+# tests and benchmarks run instead, against build-device/libs for everything else).
 #
 # What the GPU machine needs from the build: build-device/libs, build-device/tests,
 # build-device/bench and build-device/gladius (about 40 MiB). bench/compare_backends.sh then
@@ -20,6 +22,14 @@ build=build-device
 out=${OUT:-device-out}
 mkdir -p "$out"
 export LD_LIBRARY_PATH="$PWD/$build/libs${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+tests_bin=$build/tests/gladius_gpu_tests
+bench_bin=$build/bench/gladius_gpu_bench
+if [ -n "${VARIANT:-}" ]; then
+  tests_bin=$VARIANT/gladius_gpu_tests
+  bench_bin=$VARIANT/gladius_gpu_bench
+  export LD_LIBRARY_PATH="$PWD/$VARIANT:$LD_LIBRARY_PATH"
+  echo "variant: $VARIANT"
+fi
 status=0
 stages=",${STAGES:-tests,sanitizers,bench,torch},"
 stage() { [[ "$stages" == *",$1,"* ]]; }
@@ -30,7 +40,7 @@ git rev-parse HEAD 2>/dev/null | tee "$out/commit.txt" || true
 
 if stage tests; then
   echo "== GPU tests"
-  "$build/tests/gladius_gpu_tests" --gtest_output="json:$out/gpu_tests.json" 2>&1 |
+  "$tests_bin" --gtest_output="json:$out/gpu_tests.json" 2>&1 |
     tee "$out/gpu_tests.log" | tail -40
   [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
 fi
@@ -45,7 +55,7 @@ elif [ -n "$sanitizer" ] && [ -x "$sanitizer" ]; then
   for tool in memcheck racecheck; do
     echo "== compute-sanitizer --tool $tool"
     timeout "${SANITIZER_TIMEOUT:-150}" "$sanitizer" --tool "$tool" --error-exitcode 99 \
-      "$build/tests/gladius_gpu_tests" \
+      "$tests_bin" \
       --gtest_filter="$filter" >"$out/sanitizer_$tool.log" 2>&1
     rc=$?
     tail -5 "$out/sanitizer_$tool.log"
@@ -58,7 +68,7 @@ fi
 
 if stage bench; then
   echo "== benchmarks"
-  timeout "${BENCH_TIMEOUT:-240}" "$build/bench/gladius_gpu_bench" \
+  timeout "${BENCH_TIMEOUT:-240}" "$bench_bin" \
     --benchmark_filter="${BENCH_FILTER:-.}" --benchmark_out="$out/gpu_bench.json" \
     --benchmark_out_format=json --benchmark_repetitions=${REPS:-5} \
     --benchmark_report_aggregates_only=true --benchmark_format=console 2>&1 |
