@@ -40,15 +40,17 @@ __device__ void forward_layer_chain(const MlpShape& shape, const TilePlace& plac
                                     float*& act_next, int act_stride, float* __restrict__ hidden,
                                     float* __restrict__ output) {
   constexpr int kRpt = kRowsPerThread<kRows>;
-  const int tx = threadIdx.x, ty = threadIdx.y;
   const std::size_t rows = std::size_t(place.rows);
   for (int l = 0; l < shape.num_layers; ++l) {
     const int in = shape.in[l], out = shape.out[l], out_padded = activation_stride(out);
     const bool last = l == shape.num_layers - 1;
+    const ThreadOutputs mine(out);
+    const bool active = mine.warp_active(out_padded);
     float acc[kRpt][kColsPerThread] = {};
     for (int k0 = 0; k0 < in; k0 += kChunk) {
       weights.wait();  // also a barrier: act is written
-      chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, in - k0), out, weights.chunk(), acc);
+      if (active)
+        chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, in - k0), mine, weights.chunk(), acc);
       weights.release();
     }
 
@@ -58,13 +60,13 @@ __device__ void forward_layer_chain(const MlpShape& shape, const TilePlace& plac
     const float* bias = p + shape.bias_offset[l];
 #pragma unroll
     for (int j = 0; j < kColsPerThread; ++j) {
-      const int c = tx + kThreadsX * j;
-      if (c >= out_padded) continue;
+      const int c = mine.col(j);
+      if (j >= mine.per_lane || c >= out_padded) continue;
       const bool real = c < out;
       const float b = real ? bias[c] : 0.0f;
 #pragma unroll
       for (int i = 0; i < kRpt; ++i) {
-        const int n = ty + kThreadsY * i;
+        const int n = mine.row(i);
         float v = real ? acc[i][j] + b : 0.0f;
         if (!last) v = fmaxf(v, 0.0f);
         act_next[n * act_stride + c] = v;  // the other buffer: read by no one this layer
@@ -90,15 +92,17 @@ __device__ void backward_data_chain(const MlpShape& shape, const TilePlace& plac
                                     float*& act_next, int act_stride, const float* hidden,
                                     float* __restrict__ delta, float* __restrict__ grad_input) {
   constexpr int kRpt = kRowsPerThread<kRows>;
-  const int tx = threadIdx.x, ty = threadIdx.y;
   const std::size_t rows = std::size_t(place.rows);
   const std::size_t cache_base = std::size_t(place.replica) * rows * shape.hidden_total;
   for (int l = shape.num_layers - 1; l >= lowest; --l) {
     const int in = shape.in[l], out = shape.out[l], in_padded = activation_stride(in);
+    const ThreadOutputs mine(in);
+    const bool active = mine.warp_active(in_padded);
     float acc[kRpt][kColsPerThread] = {};
     for (int k0 = 0; k0 < out; k0 += kChunk) {
       weights.wait();  // also a barrier: act is written
-      chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, out - k0), in, weights.chunk(), acc);
+      if (active)
+        chunk_matmul<kRows>(act, act_stride, k0, min(kChunk, out - k0), mine, weights.chunk(), acc);
       weights.release();
     }
 
@@ -109,11 +113,11 @@ __device__ void backward_data_chain(const MlpShape& shape, const TilePlace& plac
       float* dst = delta + offset;
 #pragma unroll
       for (int j = 0; j < kColsPerThread; ++j) {
-        const int c = tx + kThreadsX * j;
-        if (c >= in_padded) continue;
+        const int c = mine.col(j);
+        if (j >= mine.per_lane || c >= in_padded) continue;
 #pragma unroll
         for (int i = 0; i < kRpt; ++i) {
-          const int n = ty + kThreadsY * i;
+          const int n = mine.row(i);
           float v = 0.0f;
           if (n < place.valid && c < in) {
             v = a[n * in + c] > 0.0f ? acc[i][j] : 0.0f;  // relu'(z) = [a > 0]
@@ -126,11 +130,11 @@ __device__ void backward_data_chain(const MlpShape& shape, const TilePlace& plac
       float* dst = grad_input + (std::size_t(place.replica) * rows + place.row0) * in;
 #pragma unroll
       for (int j = 0; j < kColsPerThread; ++j) {
-        const int c = tx + kThreadsX * j;
-        if (c >= in) continue;
+        const int c = mine.col(j);
+        if (j >= mine.per_lane || c >= in) continue;
 #pragma unroll
         for (int i = 0; i < kRpt; ++i) {
-          const int n = ty + kThreadsY * i;
+          const int n = mine.row(i);
           if (n < place.valid) dst[n * in + c] = acc[i][j];
         }
       }

@@ -23,8 +23,9 @@ void configure_ascent_gradient();
 // Streaming multiprocessors of the current device (queried once per device).
 int multiprocessor_count();
 
-// Batch rows per block of the fused MLP kernels (16 or 32): 16 when 32-row tiles would leave
-// the card's multiprocessors short of two blocks each. Never changes a result bit.
+// Batch rows per block of the fused MLP kernels (8, 16 or 32): 32 when that gives the card's
+// multiprocessors two blocks each, else 16 when that gives them one each, else 8. Never changes
+// a result bit.
 int mlp_tile_rows(int replicas, int rows);
 
 // Dynamic shared memory the fused MLP kernels need for a shape and tile height (bytes).
@@ -45,11 +46,14 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
 
 // The weight and bias gradients of mlp_backward alone (its second and third launches), from the
 // per-layer output gradients `delta` (hidden-cache layout) and grad_output; `partial` is the
-// slice scratch of mlp_backward's workspace (after the delta part).
+// slice scratch of mlp_backward's workspace (after the delta part). With `adam` (whose grads
+// must be grad_params), its last launch then applies adam_step(*adam) too, with `adam_ticket`
+// as adam_step's ticket.
 void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const float* input,
                           std::size_t input_replica_stride, const float* hidden, const float* delta,
                           const float* grad_output, float* grad_params, float* partial,
-                          cudaStream_t stream);
+                          cudaStream_t stream, const AdamArgs* adam = nullptr,
+                          unsigned* adam_ticket = nullptr);
 
 // Floats of scratch ascent_gradient needs.
 std::size_t ascent_gradient_workspace_floats(const MlpShape& shape, int replicas, int rows);
@@ -57,11 +61,13 @@ std::size_t ascent_gradient_workspace_floats(const MlpShape& shape, int replicas
 // mlp_forward (output xi_out, which must be loss.xi) + soft_bellman_ascent(loss) + mlp_backward
 // (grad_input none) of one xi step, in three kernels (kernels/ascent_gradient.cu). `tickets`
 // holds loss.replicas device unsigneds, zero between launches (the kernel leaves them zero);
-// launches that share them must not overlap.
+// launches that share them must not overlap. With `adam` (grads = grad_params, params =
+// `params`), the update follows in the same launches: ascent_gradient then adam_step(*adam),
+// with tickets[0] as Adam's ticket.
 void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float* params,
                      const float* input, std::size_t input_replica_stride, float* hidden,
                      float* xi_out, float* grad_params, float* workspace, unsigned* tickets,
-                     cudaStream_t stream);
+                     cudaStream_t stream, const AdamArgs* adam = nullptr);
 
 void soft_bellman_descent(const DescentArgs& args, cudaStream_t stream);
 void soft_bellman_ascent(const AscentArgs& args, cudaStream_t stream);

@@ -47,12 +47,16 @@ __global__ void __launch_bounds__(kTileThreads)
 }  // namespace
 
 int mlp_tile_rows(int replicas, int rows) {
-  return static_cast<long long>(replicas) * ((rows + 31) / 32) >= 2 * multiprocessor_count() ? 32
-                                                                                             : 16;
+  const auto blocks = [&](int tile_rows) {
+    return static_cast<long long>(replicas) * ((rows + tile_rows - 1) / tile_rows);
+  };
+  const int sms = multiprocessor_count();
+  if (blocks(32) >= 2 * sms) return 32;
+  return blocks(16) >= sms ? 16 : 8;
 }
 
 std::size_t mlp_shared_bytes(const MlpShape& shape, int tile_rows) {
-  return sizeof(float) * (std::size_t(2) * tile_rows * activation_stride(shape.max_width) +
+  return sizeof(float) * (std::size_t(2) * tile_rows * tile_row_stride(shape.max_width) +
                           weight_ring_floats(shape.max_width));
 }
 

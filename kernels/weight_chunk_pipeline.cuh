@@ -11,6 +11,7 @@
 namespace gladius::kernels {
 
 inline constexpr int kStages = 4;
+static_assert(kMaxFusedWidth <= kTileThreads, "a chunk row of the widest layer has a thread each");
 
 // Shared floats of the ring for layers up to `width` columns.
 __host__ __device__ inline int weight_ring_floats(int width) {
@@ -85,20 +86,27 @@ class WeightChunkPipeline {
       const float* w = params_ + shape_.weight_offset[l];
       float* tile = ring_ + (issued_ % kStages) * slot_floats_;
       const int tid = threadIdx.y * blockDim.x + threadIdx.x;
-      const int threads = blockDim.x * blockDim.y;
-      for (int e = tid; e < c_count * kChunk; e += threads) {
-        int c, kk;
-        if constexpr (kTransposed) {
-          kk = e / c_count;  // consecutive threads: consecutive c, coalesced rows of W
-          c = e - kk * c_count;
-        } else {
-          c = e / kChunk;  // consecutive threads: consecutive k within a row of W
-          kk = e - c * kChunk;
+      if constexpr (kTransposed) {
+        // Thread tid copies column c = tid % c_count of the rows kk = tid / c_count + m * step:
+        // consecutive threads read consecutive c of one row of W (coalesced), and the index
+        // arithmetic is one division per chunk instead of one per float.
+        const int step = kTileThreads / c_count;  // >= 1: c_count <= kMaxFusedWidth
+        const int c = tid % c_count;
+        const int first_kk = tid < step * c_count ? tid / c_count : kChunk;  // the rest idle
+        for (int kk = first_kk; kk < kChunk; kk += step) {
+          const bool valid = kk < kn;
+          const int k = issue_k0_ + (valid ? kk : 0);
+          cp_async_float(tile + c * kWeightTileStride + kk, w + k * in + c, valid);
         }
+      } else {
+        // Thread tid copies entry kk = tid % kChunk of the columns c = tid / kChunk + m * step:
+        // consecutive threads read consecutive k of one row of W (coalesced).
+        constexpr int kStep = kTileThreads / kChunk;
+        const int kk = tid % kChunk;
         const bool valid = kk < kn;
         const int k = issue_k0_ + (valid ? kk : 0);
-        const float* src = kTransposed ? w + k * in + c : w + c * in + k;
-        cp_async_float(tile + c * kWeightTileStride + kk, src, valid);
+        for (int c = tid / kChunk; c < c_count; c += kStep)
+          cp_async_float(tile + c * kWeightTileStride + kk, w + c * in + k, valid);
       }
       ++issued_;
       issue_k0_ += kChunk;

@@ -30,4 +30,29 @@ void Backend::ascent_gradient(const MlpLayout& layout, const float* params, cons
                loss.grad_xi, grad_params, nullptr);
 }
 
+void Backend::require_ascent_update_args(const MlpLayout& layout, const AscentArgs& loss,
+                                         const float* grad_params, const AdamArgs& adam) {
+  if (adam.grads != grad_params)
+    throw std::invalid_argument(
+        "ascent_update: adam.grads must be grad_params (Adam steps on the gradient just "
+        "computed)");
+  if (adam.replicas != loss.replicas)
+    throw std::invalid_argument("ascent_update: adam.replicas (" + std::to_string(adam.replicas) +
+                                ") must equal loss.replicas (" + std::to_string(loss.replicas) +
+                                ")");
+  if (adam.stride != layout.stride())
+    throw std::invalid_argument("ascent_update: adam.stride (" + std::to_string(adam.stride) +
+                                ") must be the layout's stride (" +
+                                std::to_string(layout.stride()) + ")");
+}
+
+void Backend::ascent_update(const MlpLayout& layout, const float* input,
+                            std::size_t input_replica_stride, float* hidden, float* output,
+                            const AscentArgs& loss, float* grad_params, const AdamArgs& adam) {
+  require_ascent_update_args(layout, loss, grad_params, adam);
+  ascent_gradient(layout, adam.params, input, input_replica_stride, hidden, output, loss,
+                  grad_params);
+  adam_step(adam);
+}
+
 }  // namespace gladius

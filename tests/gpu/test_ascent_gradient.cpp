@@ -1,6 +1,8 @@
 // Backend::ascent_gradient, the xi step's forward + ascent loss + backward, which the CUDA
 // backend fuses (kernels/ascent_gradient.cu): against the CPU backend on fresh random inputs,
-// bit for bit against the CUDA backend's own unfused operations, and its refusals.
+// bit for bit against the CUDA backend's own unfused operations, and its refusals. And
+// Backend::ascent_update, the same with the xi step's Adam update in the gradient's last launch:
+// bit for bit against ascent_gradient then adam_step, and against the CPU backend.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -163,8 +165,93 @@ TEST_P(CudaAscentGradientTest, FusedEqualsUnfusedBitForBit) {
   EXPECT_TRUE(bit_equal(fused.xi, unfused.xi));
   EXPECT_TRUE(bit_equal(fused.grad_xi, unfused.grad_xi));
   EXPECT_TRUE(bit_equal(fused.grad_params, unfused.grad_params));
-  // The loss metric is summed in another order (16-row groups, not one block reduction).
+  // The loss metric is summed in another order (8-row groups, not one block reduction).
   EXPECT_LE(relative_error(fused.metrics, unfused.metrics), 1e-6);
+}
+
+struct UpdateResult {
+  std::vector<float> params, m, v, grads, xi;
+  std::vector<std::int64_t> counters;  // the xi step count, the schedule clock
+};
+
+// `steps` xi updates on the same batch: ascent_update (fused = true) or ascent_gradient then
+// adam_step. Adam's step sizes differ per replica, and the schedule is the inverse-time one.
+UpdateResult run_ascent_updates(Backend& backend, const MlpLayout& layout, const AscentCase& c,
+                                const AscentInputs& in, bool fused, int steps) {
+  const std::size_t R = c.replicas, B = c.batch, A = c.actions;
+  auto params = upload(backend, in.params);
+  auto input = upload(backend, in.input);
+  auto q_next = upload(backend, in.q_next);
+  auto lambda = upload(backend, in.lambda);
+  auto action = upload(backend, in.action);
+  auto mask = upload(backend, in.mask);
+  auto metrics = upload(backend, in.metrics);
+  auto hidden =
+      gpu_test::poisoned(backend, std::max<std::size_t>(1, R * B * layout.hidden_total()));
+  auto xi = gpu_test::poisoned(backend, R * B * A);
+  auto grad_xi = gpu_test::poisoned(backend, R * B * A);
+  auto grads = gpu_test::poisoned(backend, R * layout.stride());
+  auto m = upload(backend, std::vector<float>(R * layout.stride(), 0.0f));
+  auto v = upload(backend, std::vector<float>(R * layout.stride(), 0.0f));
+  std::vector<StepSize> sizes(R);
+  for (std::size_t r = 0; r < R; ++r) sizes[r] = StepSize{1e-3f * float(r + 1), 5.0f, 1, 0};
+  auto step_size = upload(backend, sizes);
+  auto counters = upload(backend, std::vector<std::int64_t>{3, 7});
+  AscentArgs loss;
+  loss.replicas = c.replicas;
+  loss.batch = c.batch;
+  loss.actions = c.actions;
+  loss.lambda = lambda.data();
+  loss.q_next = q_next.data();
+  loss.q_next_replica_stride = in.q_next_stride;
+  loss.xi = xi.data();
+  loss.action = action.data();
+  loss.mask = mask.data();
+  loss.grad_xi = grad_xi.data();
+  loss.metrics = metrics.data();
+  const AdamArgs adam{c.replicas,      layout.stride(),    params.data(),    grads.data(),
+                      m.data(),        v.data(),           step_size.data(), AdamConfig{},
+                      counters.data(), counters.data() + 1};
+  for (int step = 0; step < steps; ++step) {
+    if (fused) {
+      backend.ascent_update(layout, input.data(), in.input_stride, hidden.data(), xi.data(), loss,
+                            grads.data(), adam);
+    } else {
+      backend.ascent_gradient(layout, params.data(), input.data(), in.input_stride, hidden.data(),
+                              xi.data(), loss, grads.data());
+      backend.adam_step(adam);
+    }
+  }
+  return UpdateResult{download(backend, params), download(backend, m),
+                      download(backend, v),      download(backend, grads),
+                      download(backend, xi),     download(backend, counters)};
+}
+
+TEST_P(CudaAscentGradientTest, FusedUpdateEqualsGradientThenAdamBitForBit) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  const AscentInputs in = fresh_inputs();
+  const UpdateResult fused = run_ascent_updates(*cuda_, layout, c, in, true, 3);
+  const UpdateResult unfused = run_ascent_updates(*cuda_, layout, c, in, false, 3);
+  EXPECT_TRUE(bit_equal(fused.params, unfused.params));
+  EXPECT_TRUE(bit_equal(fused.m, unfused.m));
+  EXPECT_TRUE(bit_equal(fused.v, unfused.v));
+  EXPECT_TRUE(bit_equal(fused.grads, unfused.grads));
+  EXPECT_TRUE(bit_equal(fused.xi, unfused.xi));
+  EXPECT_EQ(fused.counters, (std::vector<std::int64_t>{6, 7})) << "3 steps from 3; clock kept";
+  EXPECT_EQ(unfused.counters, fused.counters);
+}
+
+TEST_P(CudaAscentGradientTest, FusedUpdateMatchesCpuBackend) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  const AscentInputs in = fresh_inputs();
+  // One step: later steps would compare Adam's amplification of rounding, not the kernels.
+  const UpdateResult gpu = run_ascent_updates(*cuda_, layout, c, in, true, 1);
+  const UpdateResult cpu = run_ascent_updates(*cpu_, layout, c, in, true, 1);
+  EXPECT_LE(relative_error(gpu.xi, cpu.xi), 1e-5);
+  EXPECT_LE(relative_error(gpu.m, cpu.m), 1e-4);
+  EXPECT_LE(relative_error(gpu.v, cpu.v), 1e-4);
+  EXPECT_LE(relative_error(gpu.params, cpu.params), 1e-5);
+  EXPECT_EQ(gpu.counters, cpu.counters);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -208,6 +295,34 @@ TEST(CudaAscentGradient, RefusesMismatchedBuffersAndShapes) {
   EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 512, no_batch, x + 1536),
                std::invalid_argument);
   EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 512, loss, nullptr),
+               std::invalid_argument);
+
+  // ascent_update: Adam must step on the gradient just computed, of the same replicas and shape.
+  auto counters = cuda->allocate_array<std::int64_t>(2);
+  auto step_size = cuda->allocate_array<StepSize>(1);
+  const AdamArgs adam{1,
+                      layout.stride(),
+                      x,
+                      x + 1536,
+                      x + 3584,
+                      x + 3800,
+                      step_size.data(),
+                      AdamConfig{},
+                      counters.data(),
+                      counters.data() + 1};
+  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1700, adam),
+               std::invalid_argument);
+  AdamArgs two = adam;
+  two.replicas = 2;
+  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1536, two),
+               std::invalid_argument);
+  AdamArgs wide = adam;
+  wide.stride = layout.stride() + 4;
+  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1536, wide),
+               std::invalid_argument);
+  AdamArgs no_m = adam;
+  no_m.m = nullptr;
+  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1536, no_m),
                std::invalid_argument);
 }
 
