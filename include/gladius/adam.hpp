@@ -20,8 +20,9 @@ struct AdamConfig {
 template <class T>
 GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T beta2, T eps, T bias1,
                                      T bias2) {
-  m = beta1 * m + (T(1) - beta1) * g;
-  v = beta2 * v + (T(1) - beta2) * g * g;
+  // Products rounded on their own (host_device.hpp mul_rn): the same bits in every kernel.
+  m = add_rn(mul_rn(beta1, m), mul_rn(T(1) - beta1, g));
+  v = add_rn(mul_rn(beta2, v), mul_rn(mul_rn(T(1) - beta2, g), g));
   const T m_hat = m / bias1;
   const T v_hat = v / bias2;
   p -= lr * m_hat / (math_sqrt(v_hat) + eps);

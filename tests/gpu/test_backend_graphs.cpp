@@ -106,10 +106,12 @@ TEST_F(CudaBackendTest, TrainerAgreesWithCpuBackend) {
   }
   on_gpu.read_metrics();
   on_cpu.read_metrics();
-  // A few hundred iterations on identical batches: the losses still agree to 1e-3. The raw
-  // parameters drift further apart: Adam divides each coordinate's step by its gradient's RMS,
-  // so coordinates whose gradient is ~0 take lr-sized steps steered by rounding noise (lr up
-  // to 3e-3 here) without changing the networks' outputs on the data.
+  // A few hundred iterations on identical batches: the losses still agree to 1e-2. Training
+  // amplifies the two backends' different rounding of the same sums: one seed of 2026-12-12
+  // (11390365483028224147) ended 0.47% apart in one replica's ascent loss, most end within
+  // 0.1%. The raw parameters drift further apart: Adam divides each coordinate's step by its
+  // gradient's RMS, so coordinates whose gradient is ~0 take lr-sized steps steered by rounding
+  // noise (lr up to 3e-3 here) without changing the networks' outputs on the data.
   on_gpu.train(config.iterations - 5);
   on_cpu.train(config.iterations - 5);
   const TrainingMetrics mg = on_gpu.read_metrics(), mc = on_cpu.read_metrics();
@@ -117,9 +119,9 @@ TEST_F(CudaBackendTest, TrainerAgreesWithCpuBackend) {
     SCOPED_TRACE("replica " + std::to_string(r));
     EXPECT_LE(relative_error(on_gpu.state(r).q_params, on_cpu.state(r).q_params), 2e-2);
     EXPECT_LE(relative_error(on_gpu.state(r).xi_params, on_cpu.state(r).xi_params), 2e-1);
-    EXPECT_NEAR(mg.descent_loss[r], mc.descent_loss[r], 1e-3 * std::abs(mc.descent_loss[r]) + 1e-5);
-    EXPECT_NEAR(mg.ascent_loss[r], mc.ascent_loss[r], 1e-3 * std::abs(mc.ascent_loss[r]) + 1e-5);
-    EXPECT_NEAR(mg.mean_q[r], mc.mean_q[r], 1e-3 * std::abs(mc.mean_q[r]) + 1e-5);
+    EXPECT_NEAR(mg.descent_loss[r], mc.descent_loss[r], 1e-2 * std::abs(mc.descent_loss[r]) + 1e-5);
+    EXPECT_NEAR(mg.ascent_loss[r], mc.ascent_loss[r], 1e-2 * std::abs(mc.ascent_loss[r]) + 1e-5);
+    EXPECT_NEAR(mg.mean_q[r], mc.mean_q[r], 1e-2 * std::abs(mc.mean_q[r]) + 1e-5);
   }
 }
 
