@@ -30,34 +30,30 @@ GLADIUS_HOST_DEVICE double math_sqrt(double x) {
   return sqrt(x);
 }
 
-// a * b and a + b rounded once each and never fused into one FMA. nvcc contracts a * b + c
-// into an FMA where it sees fit, and its choice can differ between two kernels that inline the
-// same expression; these keep a shared formula (gladius::adam_update) the same bits wherever it
-// is compiled. The host compiler does not contract (no -ffp-contract=fast).
-GLADIUS_HOST_DEVICE float mul_rn(float a, float b) {
+// a * b and a + b (T float or double) rounded once each and never fused into one FMA. nvcc
+// contracts a * b + c into an FMA where it sees fit, and its choice can differ between two kernels
+// that inline the same expression; these keep a shared formula (gladius::adam_update) the same bits
+// wherever it is compiled. The host compiler does not contract (no -ffp-contract=fast).
+template <class T>
+GLADIUS_HOST_DEVICE T mul_rn(T a, T b) {
 #if defined(__CUDA_ARCH__)
-  return __fmul_rn(a, b);
+  if constexpr (sizeof(T) == sizeof(float)) {
+    return __fmul_rn(a, b);
+  } else {
+    return __dmul_rn(a, b);
+  }
 #else
   return a * b;
 #endif
 }
-GLADIUS_HOST_DEVICE double mul_rn(double a, double b) {
+template <class T>
+GLADIUS_HOST_DEVICE T add_rn(T a, T b) {
 #if defined(__CUDA_ARCH__)
-  return __dmul_rn(a, b);
-#else
-  return a * b;
-#endif
-}
-GLADIUS_HOST_DEVICE float add_rn(float a, float b) {
-#if defined(__CUDA_ARCH__)
-  return __fadd_rn(a, b);
-#else
-  return a + b;
-#endif
-}
-GLADIUS_HOST_DEVICE double add_rn(double a, double b) {
-#if defined(__CUDA_ARCH__)
-  return __dadd_rn(a, b);
+  if constexpr (sizeof(T) == sizeof(float)) {
+    return __fadd_rn(a, b);
+  } else {
+    return __dadd_rn(a, b);
+  }
 #else
   return a + b;
 #endif

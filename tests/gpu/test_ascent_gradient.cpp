@@ -67,44 +67,57 @@ AscentInputs random_inputs(const MlpLayout& layout, const AscentCase& c, std::mt
   return in;
 }
 
+// An ascent case's inputs on a backend, and its outputs (hidden, xi, grad_xi, grad_params), which
+// start as NaN.
+struct AscentBuffers {
+  DeviceArray<float> params, input, q_next, lambda, mask, metrics, hidden, xi, grad_xi, grad_params;
+  DeviceArray<std::int32_t> action;
+  AscentArgs loss;
+
+  AscentBuffers(Backend& backend, const MlpLayout& layout, const AscentCase& c,
+                const AscentInputs& in)
+      : params(upload(backend, in.params)),
+        input(upload(backend, in.input)),
+        q_next(upload(backend, in.q_next)),
+        lambda(upload(backend, in.lambda)),
+        mask(upload(backend, in.mask)),
+        metrics(upload(backend, in.metrics)),
+        hidden(gpu_test::poisoned(
+            backend,
+            std::max<std::size_t>(1, std::size_t(c.replicas) * c.batch * layout.hidden_total()))),
+        xi(gpu_test::poisoned(backend, std::size_t(c.replicas) * c.batch * c.actions)),
+        grad_xi(gpu_test::poisoned(backend, std::size_t(c.replicas) * c.batch * c.actions)),
+        grad_params(gpu_test::poisoned(backend, std::size_t(c.replicas) * layout.stride())),
+        action(upload(backend, in.action)) {
+    loss.replicas = c.replicas;
+    loss.batch = c.batch;
+    loss.actions = c.actions;
+    loss.lambda = lambda.data();
+    loss.q_next = q_next.data();
+    loss.q_next_replica_stride = in.q_next_stride;
+    loss.xi = xi.data();
+    loss.action = action.data();
+    loss.mask = mask.data();
+    loss.grad_xi = grad_xi.data();
+    loss.metrics = metrics.data();
+  }
+};
+
 // One ascent_gradient on `backend` (fused = false: the Backend's unfused composition, on the
-// same backend); every output starts as NaN.
+// same backend).
 AscentResult run_ascent_gradient(Backend& backend, const MlpLayout& layout, const AscentCase& c,
                                  const AscentInputs& in, bool fused = true) {
-  const std::size_t R = c.replicas, B = c.batch, A = c.actions;
-  auto params = upload(backend, in.params);
-  auto input = upload(backend, in.input);
-  auto q_next = upload(backend, in.q_next);
-  auto lambda = upload(backend, in.lambda);
-  auto action = upload(backend, in.action);
-  auto mask = upload(backend, in.mask);
-  auto metrics = upload(backend, in.metrics);
-  auto hidden =
-      gpu_test::poisoned(backend, std::max<std::size_t>(1, R * B * layout.hidden_total()));
-  auto xi = gpu_test::poisoned(backend, R * B * A);
-  auto grad_xi = gpu_test::poisoned(backend, R * B * A);
-  auto grad_params = gpu_test::poisoned(backend, R * layout.stride());
-  AscentArgs loss;
-  loss.replicas = c.replicas;
-  loss.batch = c.batch;
-  loss.actions = c.actions;
-  loss.lambda = lambda.data();
-  loss.q_next = q_next.data();
-  loss.q_next_replica_stride = in.q_next_stride;
-  loss.xi = xi.data();
-  loss.action = action.data();
-  loss.mask = mask.data();
-  loss.grad_xi = grad_xi.data();
-  loss.metrics = metrics.data();
+  AscentBuffers d(backend, layout, c, in);
   if (fused) {
-    backend.ascent_gradient(layout, params.data(), input.data(), in.input_stride, hidden.data(),
-                            xi.data(), loss, grad_params.data());
+    backend.ascent_gradient(layout, d.params.data(), d.input.data(), in.input_stride,
+                            d.hidden.data(), d.xi.data(), d.loss, d.grad_params.data());
   } else {
-    backend.Backend::ascent_gradient(layout, params.data(), input.data(), in.input_stride,
-                                     hidden.data(), xi.data(), loss, grad_params.data());
+    backend.Backend::ascent_gradient(layout, d.params.data(), d.input.data(), in.input_stride,
+                                     d.hidden.data(), d.xi.data(), d.loss, d.grad_params.data());
   }
-  AscentResult out{download(backend, hidden), download(backend, xi), download(backend, grad_xi),
-                   download(backend, grad_params), download(backend, metrics)};
+  AscentResult out{download(backend, d.hidden), download(backend, d.xi),
+                   download(backend, d.grad_xi), download(backend, d.grad_params),
+                   download(backend, d.metrics)};
   // What the step added to the metrics (the loss sum and the step count).
   for (std::size_t i = 0; i < out.metrics.size(); ++i) out.metrics[i] -= in.metrics[i];
   if (layout.hidden_total() == 0) out.hidden.clear();  // the placeholder float is never written
@@ -178,53 +191,30 @@ struct UpdateResult {
 // adam_step. Adam's step sizes differ per replica, and the schedule is the inverse-time one.
 UpdateResult run_ascent_updates(Backend& backend, const MlpLayout& layout, const AscentCase& c,
                                 const AscentInputs& in, bool fused, int steps) {
-  const std::size_t R = c.replicas, B = c.batch, A = c.actions;
-  auto params = upload(backend, in.params);
-  auto input = upload(backend, in.input);
-  auto q_next = upload(backend, in.q_next);
-  auto lambda = upload(backend, in.lambda);
-  auto action = upload(backend, in.action);
-  auto mask = upload(backend, in.mask);
-  auto metrics = upload(backend, in.metrics);
-  auto hidden =
-      gpu_test::poisoned(backend, std::max<std::size_t>(1, R * B * layout.hidden_total()));
-  auto xi = gpu_test::poisoned(backend, R * B * A);
-  auto grad_xi = gpu_test::poisoned(backend, R * B * A);
-  auto grads = gpu_test::poisoned(backend, R * layout.stride());
+  const std::size_t R = c.replicas;
+  AscentBuffers d(backend, layout, c, in);
   auto m = upload(backend, std::vector<float>(R * layout.stride(), 0.0f));
   auto v = upload(backend, std::vector<float>(R * layout.stride(), 0.0f));
   std::vector<StepSize> sizes(R);
   for (std::size_t r = 0; r < R; ++r) sizes[r] = StepSize{1e-3f * float(r + 1), 5.0f, 1, 0};
   auto step_size = upload(backend, sizes);
   auto counters = upload(backend, std::vector<std::int64_t>{3, 7});
-  AscentArgs loss;
-  loss.replicas = c.replicas;
-  loss.batch = c.batch;
-  loss.actions = c.actions;
-  loss.lambda = lambda.data();
-  loss.q_next = q_next.data();
-  loss.q_next_replica_stride = in.q_next_stride;
-  loss.xi = xi.data();
-  loss.action = action.data();
-  loss.mask = mask.data();
-  loss.grad_xi = grad_xi.data();
-  loss.metrics = metrics.data();
-  const AdamArgs adam{c.replicas,      layout.stride(),    params.data(),    grads.data(),
+  const AdamArgs adam{c.replicas,      layout.stride(),    d.params.data(),  d.grad_params.data(),
                       m.data(),        v.data(),           step_size.data(), AdamConfig{},
                       counters.data(), counters.data() + 1};
   for (int step = 0; step < steps; ++step) {
     if (fused) {
-      backend.ascent_update(layout, input.data(), in.input_stride, hidden.data(), xi.data(), loss,
-                            grads.data(), adam);
+      backend.ascent_update(layout, d.input.data(), in.input_stride, d.hidden.data(), d.xi.data(),
+                            d.loss, d.grad_params.data(), adam);
     } else {
-      backend.ascent_gradient(layout, params.data(), input.data(), in.input_stride, hidden.data(),
-                              xi.data(), loss, grads.data());
+      backend.ascent_gradient(layout, d.params.data(), d.input.data(), in.input_stride,
+                              d.hidden.data(), d.xi.data(), d.loss, d.grad_params.data());
       backend.adam_step(adam);
     }
   }
-  return UpdateResult{download(backend, params), download(backend, m),
-                      download(backend, v),      download(backend, grads),
-                      download(backend, xi),     download(backend, counters)};
+  return UpdateResult{download(backend, d.params), download(backend, m),
+                      download(backend, v),        download(backend, d.grad_params),
+                      download(backend, d.xi),     download(backend, counters)};
 }
 
 TEST_P(CudaAscentGradientTest, FusedUpdateEqualsGradientThenAdamBitForBit) {
