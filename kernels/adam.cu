@@ -11,7 +11,6 @@
 #include <cstdint>
 
 #include "gladius/adam.hpp"
-#include "kernels/adam_step_scalars.cuh"
 #include "kernels/cuda_check.hpp"
 #include "kernels/kernels.hpp"
 
@@ -54,11 +53,27 @@ __device__ void update(const AdamArgs& args, std::size_t base, std::size_t i0, f
 
 __global__ void __launch_bounds__(kAdamThreads) adam_kernel(AdamArgs args, unsigned* ticket) {
   const int r = blockIdx.y;
-  const AdamStepScalars step = adam_step_scalars(args, r);
+  const std::int64_t t = *args.step + 1;
+  const StepSize step_size = args.step_size[r];
+  const float lr = scheduled_step_size(step_size.c1, step_size.c2, step_size.inverse_time,
+                                       static_cast<long long>(*args.schedule_clock + 1));
+  const AdamConfig c = args.config;
+  const float bias1 = adam_bias_correction(c.beta1, static_cast<long long>(t));
+  const float bias2 = adam_bias_correction(c.beta2, static_cast<long long>(t));
+
   const std::size_t base = std::size_t(r) * args.stride;
   const std::size_t i0 = (std::size_t(blockIdx.x) * kAdamThreads + threadIdx.x) * kAdamVector;
-  if (i0 < args.stride) update(args, base, i0, step.lr, step.bias1, step.bias2);
-  finish_adam_step(args, step.t, ticket);
+  if (i0 < args.stride) update(args, base, i0, lr, bias1, bias2);
+
+  __syncthreads();  // every thread of the block has read *step
+  if (threadIdx.x == 0) {
+    __threadfence();
+    const unsigned blocks = gridDim.x * gridDim.y;
+    if (atomicAdd(ticket, 1u) == blocks - 1) {
+      *args.step = t;
+      *ticket = 0;
+    }
+  }
 }
 
 }  // namespace

@@ -5,8 +5,7 @@
 //     action (gladius::ascent_row, the CPU backend's function), then that gradient back down the
 //     layers (backward_data_chain), all on chip;
 //   mlp_weight_gradients: dW_l = G_l^T a_{l-1} and db_l with mlp_backward's deterministic
-//     slice-then-reduce (kernels/mlp_backward.cu), two launches; the reduce may also apply the
-//     xi step's Adam update (ascent_update).
+//     slice-then-reduce (kernels/mlp_backward.cu), two launches.
 //
 // The numbers are those of mlp_forward + soft_bellman_ascent + mlp_backward: every row and
 // every weight-gradient sum runs the same products in the same order. The loss metric is summed
@@ -151,7 +150,7 @@ std::size_t ascent_gradient_workspace_floats(const MlpShape& shape, int replicas
 void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float* params,
                      const float* input, std::size_t input_replica_stride, float* hidden,
                      float* xi_out, float* grad_params, float* workspace, unsigned* tickets,
-                     cudaStream_t stream, const AdamArgs* adam) {
+                     cudaStream_t stream) {
   const int replicas = loss.replicas, rows = loss.batch;
   float* delta = workspace;
   float* weight_partial = workspace + std::size_t(replicas) * rows * shape.hidden_total;
@@ -165,7 +164,7 @@ void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float*
       });
 
   mlp_weight_gradients(shape, replicas, rows, input, input_replica_stride, hidden, delta,
-                       loss.grad_xi, grad_params, weight_partial, stream, adam, tickets);
+                       loss.grad_xi, grad_params, weight_partial, stream);
 }
 
 }  // namespace gladius::kernels

@@ -46,14 +46,11 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
 
 // The weight and bias gradients of mlp_backward alone (its second and third launches), from the
 // per-layer output gradients `delta` (hidden-cache layout) and grad_output; `partial` is the
-// slice scratch of mlp_backward's workspace (after the delta part). With `adam` (whose grads
-// must be grad_params), its last launch then applies adam_step(*adam) too, with `adam_ticket`
-// as adam_step's ticket.
+// slice scratch of mlp_backward's workspace (after the delta part).
 void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const float* input,
                           std::size_t input_replica_stride, const float* hidden, const float* delta,
                           const float* grad_output, float* grad_params, float* partial,
-                          cudaStream_t stream, const AdamArgs* adam = nullptr,
-                          unsigned* adam_ticket = nullptr);
+                          cudaStream_t stream);
 
 // Floats of scratch ascent_gradient needs.
 std::size_t ascent_gradient_workspace_floats(const MlpShape& shape, int replicas, int rows);
@@ -61,13 +58,11 @@ std::size_t ascent_gradient_workspace_floats(const MlpShape& shape, int replicas
 // mlp_forward (output xi_out, which must be loss.xi) + soft_bellman_ascent(loss) + mlp_backward
 // (grad_input none) of one xi step, in three kernels (kernels/ascent_gradient.cu). `tickets`
 // holds loss.replicas device unsigneds, zero between launches (the kernel leaves them zero);
-// launches that share them must not overlap. With `adam` (grads = grad_params, params =
-// `params`), the update follows in the same launches: ascent_gradient then adam_step(*adam),
-// with tickets[0] as Adam's ticket.
+// launches that share them must not overlap.
 void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float* params,
                      const float* input, std::size_t input_replica_stride, float* hidden,
                      float* xi_out, float* grad_params, float* workspace, unsigned* tickets,
-                     cudaStream_t stream, const AdamArgs* adam = nullptr);
+                     cudaStream_t stream);
 
 void soft_bellman_descent(const DescentArgs& args, cudaStream_t stream);
 void soft_bellman_ascent(const AscentArgs& args, cudaStream_t stream);

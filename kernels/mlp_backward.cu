@@ -12,16 +12,13 @@
 //      register-tiled G^T a over the slice in a fixed order; tiles at input column 0 also sum
 //      db. Partial sums go to the workspace, one parameter block per (replica, slice).
 //   3. weight_grad_reduce_kernel: grad = sum over slices in slice order; padding floats = 0.
-// Launches 2 and 3 are mlp_weight_gradients, which kernels/ascent_gradient.cu shares; launch 3
-// may also apply the Adam step (kernels/adam_step_scalars.cuh). (Summing
+// Launches 2 and 3 are mlp_weight_gradients, which kernels/ascent_gradient.cu shares. (Summing
 // the slices in the partial kernel's last block per tile, by block ticket, saved the third
 // launch but measured slower: see bench/RESULTS.md.)
 // No atomics: every sum has one fixed order, and the slicing depends on `rows` only, so a
 // replica's gradient has the same bits whatever the number of replicas beside it.
 #include <algorithm>
 
-#include "gladius/adam.hpp"
-#include "kernels/adam_step_scalars.cuh"
 #include "kernels/cuda_check.hpp"
 #include "kernels/fused_launch.cuh"
 #include "kernels/fused_layer_chain.cuh"
@@ -171,40 +168,25 @@ __global__ void __launch_bounds__(kGradThreads* kGradThreads)
   }
 }
 
-// grad = sum of the slices. With kAdam, the Adam step of `adam` (whose grads are `grad`) then
-// runs on each float right here, as kernels/adam.cu would run it, and the last block advances
-// the step counter (ticket): one launch fewer per update, the same bits.
-template <bool kAdam>
 __global__ void weight_grad_reduce_kernel(MlpShape shape, int slices,
                                           const float* __restrict__ partial,
-                                          float* __restrict__ grad, AdamArgs adam,
-                                          unsigned* ticket) {
+                                          float* __restrict__ grad) {
   const std::int64_t j = std::int64_t(blockIdx.x) * blockDim.x + threadIdx.x;
+  if (j >= shape.stride) return;
   const int replica = blockIdx.y;
-  AdamStepScalars step{};
-  if constexpr (kAdam) step = adam_step_scalars(adam, replica);
-  if (j < shape.stride) {
-    bool real = false;  // padding floats were never written to `partial`
-    for (int l = 0; l < shape.num_layers; ++l) {
-      const std::int64_t w = shape.weight_offset[l], b = shape.bias_offset[l];
-      real |= (j >= w && j < w + std::int64_t(shape.in[l]) * shape.out[l]) ||
-              (j >= b && j < b + shape.out[l]);
-    }
-    float sum = 0.0f;
-    if (real) {
-      const float* p = partial + std::size_t(replica) * slices * shape.stride + j;
-#pragma unroll 4
-      for (int s = 0; s < slices; ++s) sum += p[std::size_t(s) * shape.stride];
-    }
-    const std::size_t at = std::size_t(replica) * shape.stride + j;
-    grad[at] = sum;
-    if constexpr (kAdam) {
-      const AdamConfig& c = adam.config;
-      adam_update(adam.params[at], adam.m[at], adam.v[at], sum, step.lr, c.beta1, c.beta2, c.eps,
-                  step.bias1, step.bias2);
-    }
+  bool real = false;  // padding floats were never written to `partial`
+  for (int l = 0; l < shape.num_layers; ++l) {
+    const std::int64_t w = shape.weight_offset[l], b = shape.bias_offset[l];
+    real |= (j >= w && j < w + std::int64_t(shape.in[l]) * shape.out[l]) ||
+            (j >= b && j < b + shape.out[l]);
   }
-  if constexpr (kAdam) finish_adam_step(adam, step.t, ticket);
+  float sum = 0.0f;
+  if (real) {
+    const float* p = partial + std::size_t(replica) * slices * shape.stride + j;
+#pragma unroll 4
+    for (int s = 0; s < slices; ++s) sum += p[std::size_t(s) * shape.stride];
+  }
+  grad[std::size_t(replica) * shape.stride + j] = sum;
 }
 
 }  // namespace
@@ -242,7 +224,7 @@ void mlp_backward(const MlpShape& shape, int replicas, int rows, const float* pa
 void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const float* input,
                           std::size_t input_replica_stride, const float* hidden, const float* delta,
                           const float* grad_output, float* grad_params, float* partial,
-                          cudaStream_t stream, const AdamArgs* adam, unsigned* adam_ticket) {
+                          cudaStream_t stream) {
   const int layers = shape.num_layers;
   GradSources src{};
   const std::int64_t cache_stride = std::int64_t(rows) * shape.hidden_total;
@@ -276,13 +258,8 @@ void mlp_weight_gradients(const MlpShape& shape, int replicas, int rows, const f
 
   constexpr int kReduceThreads = 256;
   const dim3 reduce_grid(unsigned((shape.stride + kReduceThreads - 1) / kReduceThreads), replicas);
-  if (adam != nullptr) {
-    weight_grad_reduce_kernel<true><<<reduce_grid, kReduceThreads, 0, stream>>>(
-        shape, slices, partial, grad_params, *adam, adam_ticket);
-  } else {
-    weight_grad_reduce_kernel<false><<<reduce_grid, kReduceThreads, 0, stream>>>(
-        shape, slices, partial, grad_params, AdamArgs{}, nullptr);
-  }
+  weight_grad_reduce_kernel<<<reduce_grid, kReduceThreads, 0, stream>>>(shape, slices, partial,
+                                                                        grad_params);
   GLADIUS_CUDA_CHECK_LAUNCH();
 }
 

@@ -1,6 +1,7 @@
 // The Backend operations that are compositions of others, as every backend may run them.
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "gladius/backend.hpp"
 #include "gladius/mlp.hpp"
@@ -32,6 +33,16 @@ void Backend::ascent_gradient(const MlpLayout& layout, const float* params, cons
 
 void Backend::require_ascent_update_args(const MlpLayout& layout, const AscentArgs& loss,
                                          const float* grad_params, const AdamArgs& adam) {
+  const std::pair<const char*, const void*> buffers[] = {
+      {"adam.params", adam.params}, {"adam.m", adam.m},
+      {"adam.v", adam.v},           {"adam.step_size", adam.step_size},
+      {"adam.step", adam.step},     {"adam.schedule_clock", adam.schedule_clock}};
+  for (const auto& [name, pointer] : buffers) {
+    if (pointer == nullptr)
+      throw std::invalid_argument(std::string("ascent_update: ") + name +
+                                  " is null (every Adam buffer must be given, before any "
+                                  "launch)");
+  }
   if (adam.grads != grad_params)
     throw std::invalid_argument(
         "ascent_update: adam.grads must be grad_params (Adam steps on the gradient just "

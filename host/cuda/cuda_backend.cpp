@@ -71,17 +71,6 @@ void require_ascent_args(const char* operation, const AscentArgs& args) {
                                 std::to_string(args.q_next_replica_stride) + ")");
 }
 
-void require_adam_args(const char* operation, const AdamArgs& args) {
-  require_replicas(operation, args.replicas);
-  require_positive(operation, "stride", static_cast<long long>(args.stride));
-  require_pointer(operation, "params", args.params);
-  require_pointer(operation, "grads", args.grads);
-  require_pointer(operation, "m", args.m);
-  require_pointer(operation, "v", args.v);
-  require_pointer(operation, "step_size", args.step_size);
-  require_pointer(operation, "step", args.step);
-}
-
 void require_fused_width(const char* operation, const char* name, int width) {
   if (width <= 0 || width > kernels::kMaxFusedWidth)
     bad_argument(operation, std::string(name) + " must be in [1, " +
@@ -303,22 +292,6 @@ void CudaBackend::soft_bellman_ascent(const AscentArgs& args) {
 void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, const float* input,
                                   std::size_t input_replica_stride, float* hidden, float* output,
                                   const AscentArgs& loss, float* grad_params) {
-  launch_ascent(layout, params, input, input_replica_stride, hidden, output, loss, grad_params,
-                nullptr);
-}
-
-void CudaBackend::ascent_update(const MlpLayout& layout, const float* input,
-                                std::size_t input_replica_stride, float* hidden, float* output,
-                                const AscentArgs& loss, float* grad_params, const AdamArgs& adam) {
-  require_ascent_update_args(layout, loss, grad_params, adam);
-  require_adam_args("ascent_update", adam);
-  launch_ascent(layout, adam.params, input, input_replica_stride, hidden, output, loss, grad_params,
-                &adam);
-}
-
-void CudaBackend::launch_ascent(const MlpLayout& layout, const float* params, const float* input,
-                                std::size_t input_replica_stride, float* hidden, float* output,
-                                const AscentArgs& loss, float* grad_params, const AdamArgs* adam) {
   constexpr const char* op = "ascent_gradient";
   require_ascent_args(op, loss);
   const kernels::MlpShape shape =
@@ -329,7 +302,7 @@ void CudaBackend::launch_ascent(const MlpLayout& layout, const float* params, co
   float* scratch =
       workspace(kernels::ascent_gradient_workspace_floats(shape, loss.replicas, loss.batch));
   kernels::ascent_gradient(shape, loss, params, input, input_replica_stride, hidden, output,
-                           grad_params, scratch, block_tickets(loss.replicas), stream_, adam);
+                           grad_params, scratch, block_tickets(loss.replicas), stream_);
 }
 
 void CudaBackend::cql_loss(const CqlArgs& args) {
@@ -365,7 +338,15 @@ void CudaBackend::optidice_loss(const OptiDiceArgs& args) {
 }
 
 void CudaBackend::adam_step(const AdamArgs& args) {
-  require_adam_args("adam_step", args);
+  constexpr const char* op = "adam_step";
+  require_replicas(op, args.replicas);
+  require_positive(op, "stride", static_cast<long long>(args.stride));
+  require_pointer(op, "params", args.params);
+  require_pointer(op, "grads", args.grads);
+  require_pointer(op, "m", args.m);
+  require_pointer(op, "v", args.v);
+  require_pointer(op, "step_size", args.step_size);
+  require_pointer(op, "step", args.step);
   kernels::adam_step(args, block_tickets(1), stream_);
 }
 

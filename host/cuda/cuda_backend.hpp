@@ -44,9 +44,6 @@ class CudaBackend final : public Backend {
   void ascent_gradient(const MlpLayout& layout, const float* params, const float* input,
                        std::size_t input_replica_stride, float* hidden, float* output,
                        const AscentArgs& loss, float* grad_params) override;
-  void ascent_update(const MlpLayout& layout, const float* input, std::size_t input_replica_stride,
-                     float* hidden, float* output, const AscentArgs& loss, float* grad_params,
-                     const AdamArgs& adam) override;
   void cql_loss(const CqlArgs& args) override;
   void optidice_loss(const OptiDiceArgs& args) override;
   void adam_step(const AdamArgs& args) override;
@@ -70,10 +67,6 @@ class CudaBackend final : public Backend {
   // the launches, so they share one buffer; grown only outside graph capture, like the
   // workspace.
   unsigned* block_tickets(int count);
-  // ascent_gradient, then (adam given) its Adam step in the gradient's last launch.
-  void launch_ascent(const MlpLayout& layout, const float* params, const float* input,
-                     std::size_t input_replica_stride, float* hidden, float* output,
-                     const AscentArgs& loss, float* grad_params, const AdamArgs* adam);
   void require_not_capturing(const char* operation) const;
 
   int device_ = 0;

@@ -279,9 +279,9 @@ class Backend {
   // is loss.xi, and the layout's outputs are the loss's actions. Throws std::invalid_argument.
   static void require_ascent_gradient_buffers(const MlpLayout& layout, const float* output,
                                               const AscentArgs& loss);
-  // What ascent_update needs beyond ascent_gradient and adam_step: adam.grads is grad_params,
-  // and adam's replicas and stride are the loss's and the layout's. Throws
-  // std::invalid_argument.
+  // What ascent_update needs beyond ascent_gradient and adam_step, checked before anything
+  // runs: every Adam buffer is given, adam.grads is grad_params, and adam's replicas and
+  // stride are the loss's and the layout's. Throws std::invalid_argument.
   static void require_ascent_update_args(const MlpLayout& layout, const AscentArgs& loss,
                                          const float* grad_params, const AdamArgs& adam);
 

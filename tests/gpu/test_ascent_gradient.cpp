@@ -1,8 +1,8 @@
 // Backend::ascent_gradient, the xi step's forward + ascent loss + backward, which the CUDA
 // backend fuses (kernels/ascent_gradient.cu): against the CPU backend on fresh random inputs,
 // bit for bit against the CUDA backend's own unfused operations, and its refusals. And
-// Backend::ascent_update, the same with the xi step's Adam update in the gradient's last launch:
-// bit for bit against ascent_gradient then adam_step, and against the CPU backend.
+// Backend::ascent_update, the same with the xi step's Adam update: against the CPU backend, run
+// twice bit for bit, and its refusals.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -187,10 +187,10 @@ struct UpdateResult {
   std::vector<std::int64_t> counters;  // the xi step count, the schedule clock
 };
 
-// `steps` xi updates on the same batch: ascent_update (fused = true) or ascent_gradient then
-// adam_step. Adam's step sizes differ per replica, and the schedule is the inverse-time one.
+// `steps` xi updates (ascent_update) on the same batch. Adam's step sizes differ per replica, and
+// the schedule is the inverse-time one.
 UpdateResult run_ascent_updates(Backend& backend, const MlpLayout& layout, const AscentCase& c,
-                                const AscentInputs& in, bool fused, int steps) {
+                                const AscentInputs& in, int steps) {
   const std::size_t R = c.replicas;
   AscentBuffers d(backend, layout, c, in);
   auto m = upload(backend, std::vector<float>(R * layout.stride(), 0.0f));
@@ -203,40 +203,34 @@ UpdateResult run_ascent_updates(Backend& backend, const MlpLayout& layout, const
                       m.data(),        v.data(),           step_size.data(), AdamConfig{},
                       counters.data(), counters.data() + 1};
   for (int step = 0; step < steps; ++step) {
-    if (fused) {
-      backend.ascent_update(layout, d.input.data(), in.input_stride, d.hidden.data(), d.xi.data(),
-                            d.loss, d.grad_params.data(), adam);
-    } else {
-      backend.ascent_gradient(layout, d.params.data(), d.input.data(), in.input_stride,
-                              d.hidden.data(), d.xi.data(), d.loss, d.grad_params.data());
-      backend.adam_step(adam);
-    }
+    backend.ascent_update(layout, d.input.data(), in.input_stride, d.hidden.data(), d.xi.data(),
+                          d.loss, d.grad_params.data(), adam);
   }
   return UpdateResult{download(backend, d.params), download(backend, m),
                       download(backend, v),        download(backend, d.grad_params),
                       download(backend, d.xi),     download(backend, counters)};
 }
 
-TEST_P(CudaAscentGradientTest, FusedUpdateEqualsGradientThenAdamBitForBit) {
+TEST_P(CudaAscentGradientTest, UpdatesRepeatBitForBit) {
   SCOPED_TRACE("seed " + std::to_string(seed_));
   const AscentInputs in = fresh_inputs();
-  const UpdateResult fused = run_ascent_updates(*cuda_, layout, c, in, true, 3);
-  const UpdateResult unfused = run_ascent_updates(*cuda_, layout, c, in, false, 3);
-  EXPECT_TRUE(bit_equal(fused.params, unfused.params));
-  EXPECT_TRUE(bit_equal(fused.m, unfused.m));
-  EXPECT_TRUE(bit_equal(fused.v, unfused.v));
-  EXPECT_TRUE(bit_equal(fused.grads, unfused.grads));
-  EXPECT_TRUE(bit_equal(fused.xi, unfused.xi));
-  EXPECT_EQ(fused.counters, (std::vector<std::int64_t>{6, 7})) << "3 steps from 3; clock kept";
-  EXPECT_EQ(unfused.counters, fused.counters);
+  const UpdateResult first = run_ascent_updates(*cuda_, layout, c, in, 3);
+  const UpdateResult second = run_ascent_updates(*cuda_, layout, c, in, 3);
+  EXPECT_TRUE(bit_equal(first.params, second.params));
+  EXPECT_TRUE(bit_equal(first.m, second.m));
+  EXPECT_TRUE(bit_equal(first.v, second.v));
+  EXPECT_TRUE(bit_equal(first.grads, second.grads));
+  EXPECT_TRUE(bit_equal(first.xi, second.xi));
+  EXPECT_EQ(first.counters, (std::vector<std::int64_t>{6, 7})) << "3 steps from 3; clock kept";
+  EXPECT_EQ(second.counters, first.counters);
 }
 
-TEST_P(CudaAscentGradientTest, FusedUpdateMatchesCpuBackend) {
+TEST_P(CudaAscentGradientTest, UpdateMatchesCpuBackend) {
   SCOPED_TRACE("seed " + std::to_string(seed_));
   const AscentInputs in = fresh_inputs();
   // One step: later steps would compare Adam's amplification of rounding, not the kernels.
-  const UpdateResult gpu = run_ascent_updates(*cuda_, layout, c, in, true, 1);
-  const UpdateResult cpu = run_ascent_updates(*cpu_, layout, c, in, true, 1);
+  const UpdateResult gpu = run_ascent_updates(*cuda_, layout, c, in, 1);
+  const UpdateResult cpu = run_ascent_updates(*cpu_, layout, c, in, 1);
   EXPECT_LE(relative_error(gpu.xi, cpu.xi), 1e-5);
   EXPECT_LE(relative_error(gpu.m, cpu.m), 1e-4);
   EXPECT_LE(relative_error(gpu.v, cpu.v), 1e-4);

@@ -146,7 +146,11 @@ TEST(BackendAscentUpdate, RefusesAnAdamStepOnAnotherGradient) {
   AdamArgs wide = u.adam();
   wide.stride += 4;
   EXPECT_NE(refusal(wide, u.grads.data()).find("adam.stride"), std::string::npos);
+  AdamArgs no_v = u.adam();
+  no_v.v = nullptr;
+  EXPECT_NE(refusal(no_v, u.grads.data()).find("adam.v"), std::string::npos);
   EXPECT_EQ(u.counters, (std::vector<std::int64_t>{4, 9})) << "a refused update ran";
+  EXPECT_EQ(u.xi, std::vector<float>(u.xi.size(), 0.0f)) << "a refused update ran the forward";
 }
 
 }  // namespace
