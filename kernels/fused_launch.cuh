@@ -1,6 +1,6 @@
 // How the fused MLP kernels (kernels/mlp_forward.cu, mlp_backward.cu's data chain and
 // ascent_gradient.cu) are set up and launched: one kernel instance per tile height
-// (TileRows<16>, TileRows<32>), a grid of (row tiles, replicas) blocks of kTileThreads threads,
+// (TileRows<8>, <16> and <32>), a grid of (row tiles, replicas) blocks of kTileThreads threads,
 // and the dynamic shared memory of mlp_shared_bytes.
 #pragma once
 
