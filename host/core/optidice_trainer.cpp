@@ -10,8 +10,11 @@
 //                w_phi = w(e_phi(s, a) / alpha) corrects each (s, a) (the authors' code);
 //   L_pi(theta) = -E_D[w_phi(s, a) log pi_theta(a|s)]: weighted behaviour cloning, the
 //                paper's policy-extraction option for this setting, w_phi held constant.
-// Not verified here against the paper's equation numbers (only its abstract was reachable);
-// the optional GenDICE normalisation E_D[w] = 1 of the authors' code is not used.
+// The paper's equation numbers are not given here: its numbered text could not be reached, only
+// its abstract. Each term was checked instead against the authors' public implementation
+// (github.com/secury/optidice, neural_dice_rl.py): its v_loss, its e_loss of type 'mse', its
+// policy_loss of type 'wbc' and its f = 'elu' (the soft-chi^2 above) are these three losses.
+// Its optional GenDICE normalisation E_D[w] = 1 is not used.
 //
 // One iteration: sample B transitions (stream 0) and B episode-start states (stream 1); nu
 // forward on [s; s'] and on s0; w and policy forwards on s; the three losses; nu backward over
