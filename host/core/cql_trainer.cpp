@@ -132,10 +132,10 @@ CqlTrainer::~CqlTrainer() = default;
 void CqlTrainer::iteration_body() {
   Buffers& b = *buffers_;
   const OffGladiusConfig& c = config_.common;
-  const int R = replicas(), B = c.batch, d = q_layout_.spec().input_dim;
+  const int R = replicas(), B = c.batch;
   const std::size_t pair_stride = b.batches.pair_stride;
   const float* obs = b.batches.obs(0);
-  const float* next_obs = obs + static_cast<std::size_t>(B) * d;
+  const float* next_obs = b.batches.next_obs(0);
   b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), b.counters.data() + kIteration,
                    0);
   backend_.mlp_forward(q_layout_, R, B, b.q_params.data(), obs, pair_stride, b.hidden.data(),

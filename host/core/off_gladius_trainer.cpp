@@ -118,12 +118,10 @@ void OffGladiusTrainer::sample_batches() {
   b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), b.counters.data() + kIteration,
                    0);
   // Q is frozen during the xi steps: V(s') of all of them needs one forward, on the s' rows of
-  // streams 0 .. xi_steps - 1, which start at row (S + 1) B (SampleArgs layout).
+  // streams 0 .. xi_steps - 1, which follow one another (SampleArgs layout).
   const int K = config_.xi_steps, B = config_.batch;
   if (K == 0) return;
-  const std::size_t first_next_row = static_cast<std::size_t>(batches_per_iteration() + 1) * B;
-  backend_.mlp_forward(q_layout_, replicas(), K * B, b.q_params.data(),
-                       b.batches.obs_pair.data() + first_next_row * q_layout_.spec().input_dim,
+  backend_.mlp_forward(q_layout_, replicas(), K * B, b.q_params.data(), b.batches.next_obs(0),
                        b.batches.pair_stride, b.q_next_hidden.data(), b.q_next.data());
 }
 

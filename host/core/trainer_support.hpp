@@ -70,6 +70,11 @@ struct SampledBatches {
               const std::int64_t* iteration, std::uint32_t first_stream);
   // Stream j's s rows (its s' rows follow for the last stream; see SampleArgs).
   const float* obs(int j) const { return obs_pair.data() + std::size_t(j) * batch * obs_dim_; }
+  // Stream j's s' rows: row (S + (j + 1) % S) B of each replica. Those of streams 0 .. S - 2
+  // follow one another from next_obs(0) on.
+  const float* next_obs(int j) const {
+    return obs_pair.data() + std::size_t(streams + (j + 1) % streams) * batch * obs_dim_;
+  }
   // Stream j's actions, rewards and masks of replica 0 (replica r follows at r B).
   const std::int32_t* actions(int j) const { return action.data() + meta_offset(j); }
   const float* rewards(int j) const { return reward.data() + meta_offset(j); }
