@@ -100,20 +100,19 @@ if [ -n "${train_pid:-}" ]; then
   tail -14 "$out/paper_train.log"
 fi
 
-stages=bench,torch
+# With NEXT, the main build's benchmarks first (kept as main_bench.json), then NEXT's with the
+# PyTorch reference, into next/.
+bench_out=$out
 if [ -n "$next" ]; then
   STAGES=bench OUT=$out bash bench/device_run.sh >"$out/device_bench.log" 2>&1
   echo "benchmarks exit $? after $(elapsed) s"
   grep -v '^\[' "$out/device_bench.log" | grep -E 'median|ERROR' | head -40
   cp "$out/gpu_bench.json" "$out/main_bench.json" 2>/dev/null
-  stages=bench,torch
   bench_out=$out/next
-  export VARIANT=$next
 fi
-STAGES=$stages OUT=${bench_out:-$out} bash bench/device_run.sh >"${bench_out:-$out}/device_bench.log" 2>&1
+VARIANT=$next STAGES=bench,torch OUT=$bench_out bash bench/device_run.sh >"$bench_out/device_bench.log" 2>&1
 echo "benchmarks ${next:+of $next }exit $? after $(elapsed) s"
-grep -v '^\[' "${bench_out:-$out}/device_bench.log" | grep -E 'median|it/s|ERROR|ratio' | head -40
-unset VARIANT
+grep -v '^\[' "$bench_out/device_bench.log" | grep -E 'median|it/s|ERROR|ratio' | head -40
 
 if [ "${COMPARE:-1}" != 0 ]; then
   timeout 90 bash bench/compare_backends.sh build-device/gladius /tmp/gladius-compare \
