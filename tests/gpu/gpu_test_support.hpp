@@ -56,6 +56,37 @@ inline std::vector<float> random_floats(std::size_t n, std::mt19937_64& rng, flo
   return v;
 }
 
+// The per-row data of `rows` random transitions: masks (1 - terminated, 10% terminal) and actions
+// uniform over [0, actions), drawn row by row.
+struct RandomTransitions {
+  std::vector<float> mask;
+  std::vector<std::int32_t> action;
+};
+
+inline RandomTransitions random_transitions(std::size_t rows, int actions, std::mt19937_64& rng) {
+  RandomTransitions t;
+  std::bernoulli_distribution terminal(0.1);
+  std::uniform_int_distribution<int> pick(0, actions - 1);
+  for (std::size_t i = 0; i < rows; ++i) {
+    t.mask.push_back(terminal(rng) ? 0.0f : 1.0f);
+    t.action.push_back(pick(rng));
+  }
+  return t;
+}
+
+// Per-replica temperatures, cycling through 1, 0.1, 0.01, 3 and 0.5.
+inline std::vector<float> replica_lambdas(int replicas) {
+  const float lambdas[] = {1.0f, 0.1f, 0.01f, 3.0f, 0.5f};
+  std::vector<float> out;
+  for (int r = 0; r < replicas; ++r) out.push_back(lambdas[r % 5]);
+  return out;
+}
+
+// Metrics that a kernel accumulates into: R x kNumMetrics values in [0, 10).
+inline std::vector<float> random_metrics(int replicas, std::mt19937_64& rng) {
+  return random_floats(std::size_t(replicas) * kNumMetrics, rng, 0.0f, 10.0f);
+}
+
 // Random weights (uniform, scaled by 1/sqrt(fan_in)) and biases for R replicas; padding 0.
 inline std::vector<float> random_params(const MlpLayout& layout, int replicas,
                                         std::mt19937_64& rng) {

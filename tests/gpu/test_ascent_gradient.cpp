@@ -55,15 +55,11 @@ AscentInputs random_inputs(const MlpLayout& layout, const AscentCase& c, std::mt
   in.input = gpu_test::random_floats(in.input_stride * R, rng, -2.0f, 2.0f);
   in.q_next_stride = std::size_t(c.q_next_blocks) * B * A;
   in.q_next = gpu_test::random_floats(in.q_next_stride * R, rng, -5.0f, 5.0f);
-  const float lambdas[] = {1.0f, 0.1f, 0.01f, 3.0f};
-  for (std::size_t r = 0; r < R; ++r) in.lambda.push_back(lambdas[r % 4]);
-  std::bernoulli_distribution terminal(0.1);
-  std::uniform_int_distribution<int> pick(0, c.actions - 1);
-  for (std::size_t i = 0; i < R * B; ++i) {
-    in.mask.push_back(terminal(rng) ? 0.0f : 1.0f);
-    in.action.push_back(pick(rng));
-  }
-  in.metrics = gpu_test::random_floats(R * kNumMetrics, rng, 0.0f, 10.0f);  // accumulated into
+  in.lambda = gpu_test::replica_lambdas(c.replicas);
+  const gpu_test::RandomTransitions drawn = gpu_test::random_transitions(R * B, c.actions, rng);
+  in.mask = drawn.mask;
+  in.action = drawn.action;
+  in.metrics = gpu_test::random_metrics(c.replicas, rng);  // accumulated into
   return in;
 }
 

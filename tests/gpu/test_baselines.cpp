@@ -37,13 +37,10 @@ CqlInputs random_cql(int replicas, int batch, int actions, std::mt19937_64& rng)
   in.q_next = gpu_test::random_floats(n, rng, -5.0f, 5.0f);
   in.q_target = gpu_test::random_floats(n, rng, -5.0f, 5.0f);
   in.reward = gpu_test::random_floats(rows, rng, -1.0f, 1.0f);
-  std::bernoulli_distribution terminal(0.1);
-  std::uniform_int_distribution<int> pick(0, actions - 1);
-  for (std::size_t i = 0; i < rows; ++i) {
-    in.mask.push_back(terminal(rng) ? 0.0f : 1.0f);
-    in.action.push_back(pick(rng));
-  }
-  in.metrics = gpu_test::random_floats(std::size_t(replicas) * kNumMetrics, rng, 0.0f, 10.0f);
+  const gpu_test::RandomTransitions drawn = gpu_test::random_transitions(rows, actions, rng);
+  in.mask = drawn.mask;
+  in.action = drawn.action;
+  in.metrics = gpu_test::random_metrics(replicas, rng);
   return in;
 }
 
@@ -158,13 +155,10 @@ DiceInputs random_dice(int replicas, int batch, int actions, std::mt19937_64& rn
   in.e = gpu_test::random_floats(n, rng, -3.0f, 3.0f);
   in.logits = gpu_test::random_floats(n, rng, -5.0f, 5.0f);
   in.reward = gpu_test::random_floats(rows, rng, -1.0f, 1.0f);
-  std::bernoulli_distribution terminal(0.1);
-  std::uniform_int_distribution<int> pick(0, actions - 1);
-  for (std::size_t i = 0; i < rows; ++i) {
-    in.mask.push_back(terminal(rng) ? 0.0f : 1.0f);
-    in.action.push_back(pick(rng));
-  }
-  in.metrics = gpu_test::random_floats(std::size_t(replicas) * kNumMetrics, rng, 0.0f, 10.0f);
+  const gpu_test::RandomTransitions drawn = gpu_test::random_transitions(rows, actions, rng);
+  in.mask = drawn.mask;
+  in.action = drawn.action;
+  in.metrics = gpu_test::random_metrics(replicas, rng);
   return in;
 }
 

@@ -27,18 +27,14 @@ struct BellmanInputs {
 BellmanInputs random_bellman(int replicas, int batch, int actions, std::mt19937_64& rng) {
   BellmanInputs in{replicas, batch, actions, {}, {}, {}, {}, {}, {}, {}};
   const std::size_t R = replicas, B = batch, A = actions;
-  const float lambdas[] = {1.0f, 0.1f, 0.01f, 3.0f, 0.5f};
-  for (std::size_t r = 0; r < R; ++r) in.lambda.push_back(lambdas[r % 5]);
+  in.lambda = gpu_test::replica_lambdas(replicas);
   in.q = gpu_test::random_floats(R * 2 * B * A, rng, -5.0f, 5.0f);
   in.xi = gpu_test::random_floats(R * B * A, rng, -5.0f, 5.0f);
   in.reward = gpu_test::random_floats(R * B, rng, -1.0f, 1.0f);
-  std::bernoulli_distribution terminal(0.1);
-  std::uniform_int_distribution<int> pick(0, actions - 1);
-  for (std::size_t i = 0; i < R * B; ++i) {
-    in.mask.push_back(terminal(rng) ? 0.0f : 1.0f);
-    in.action.push_back(pick(rng));
-  }
-  in.metrics = gpu_test::random_floats(R * kNumMetrics, rng, 0.0f, 10.0f);  // accumulated into
+  const gpu_test::RandomTransitions drawn = gpu_test::random_transitions(R * B, actions, rng);
+  in.mask = drawn.mask;
+  in.action = drawn.action;
+  in.metrics = gpu_test::random_metrics(replicas, rng);  // accumulated into
   return in;
 }
 
