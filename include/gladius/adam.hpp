@@ -20,7 +20,7 @@ struct AdamConfig {
 template <class T>
 GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T beta2, T eps, T bias1,
                                      T bias2) {
-  // Products rounded on their own (host_device.hpp mul_rn): the same bits in every kernel.
+  // Products rounded on their own (host_device.hpp mul_rn): the device rounds as the host.
   m = add_rn(mul_rn(beta1, m), mul_rn(T(1) - beta1, g));
   v = add_rn(mul_rn(beta2, v), mul_rn(mul_rn(T(1) - beta2, g), g));
   const T m_hat = m / bias1;

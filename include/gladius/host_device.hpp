@@ -30,10 +30,10 @@ GLADIUS_HOST_DEVICE double math_sqrt(double x) {
   return sqrt(x);
 }
 
-// a * b and a + b (T float or double) rounded once each and never fused into one FMA. nvcc
-// contracts a * b + c into an FMA where it sees fit, and its choice can differ between two kernels
-// that inline the same expression; these keep a shared formula (gladius::adam_update) the same bits
-// wherever it is compiled. The host compiler does not contract (no -ffp-contract=fast).
+// a * b and a + b (T float or double), each rounded once and never fused into an FMA. nvcc
+// contracts a * b + c into one FMA wherever it sees fit; the host build (x86-64 without FMA
+// instructions) never does. A shared formula written with these (gladius::adam_update) rounds
+// the same on the device as on the host.
 template <class T>
 GLADIUS_HOST_DEVICE T mul_rn(T a, T b) {
 #if defined(__CUDA_ARCH__)
