@@ -99,9 +99,11 @@ class QPolicy final : public BatchPolicy {
   }
 
   std::string name() const override {
-    return kind_ == QPolicyKind::kGreedy
-               ? "greedy"
-               : "softmax (lambda " + std::to_string(lambdas_.front()) + ")";
+    if (kind_ == QPolicyKind::kGreedy) return "greedy";
+    const bool one_lambda = std::all_of(lambdas_.begin(), lambdas_.end(),
+                                        [&](float l) { return l == lambdas_.front(); });
+    return one_lambda ? "softmax (lambda " + std::to_string(lambdas_.front()) + ")"
+                      : std::string("softmax (each replica's lambda)");
   }
 
  private:

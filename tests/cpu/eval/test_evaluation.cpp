@@ -202,5 +202,18 @@ TEST(QPolicy, ReplicasEvaluatedTogetherMatchEachAlone) {
                std::invalid_argument);
 }
 
+// A softmax policy's name gives its temperature, or says that each replica has its own.
+TEST(QPolicy, SoftmaxNameSaysWhichLambda) {
+  auto backend = make_cpu_backend(1);
+  const MlpLayout layout(MlpSpec{4, {8}, 2});
+  const std::vector<float> params(2 * layout.stride(), 0.0f);
+  const auto mixed =
+      make_replica_q_policy(*backend, layout, params, QPolicyKind::kSoftmax, {0.5f, 2.0f}, 1);
+  EXPECT_EQ(mixed->name(), "softmax (each replica's lambda)");
+  const auto same =
+      make_replica_q_policy(*backend, layout, params, QPolicyKind::kSoftmax, {0.5f, 0.5f}, 1);
+  EXPECT_EQ(same->name(), "softmax (lambda " + std::to_string(0.5f) + ")");
+}
+
 }  // namespace
 }  // namespace gladius
