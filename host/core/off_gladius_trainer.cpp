@@ -1,6 +1,6 @@
 // Off-GLADIUS (paper Algorithm 1, DESIGN.md section 1) against the Backend. One iteration:
 //   xi_steps times: sample B2; Q forward on s' (frozen); xi forward on s; D and dD/dxi; xi
-//                   backward and Adam on xi (one Backend::ascent_update)
+//                   backward (one Backend::ascent_gradient); Adam on xi
 //   once:           sample B1; Q forward on [s; s']; xi forward on s (frozen); L and dL/dQ;
 //                   Q backward over [s; s'] (full residual gradient); Adam on Q
 // Q does not change during the xi steps, so the iteration draws all xi_steps + 1 batches (Philox
@@ -142,11 +142,11 @@ void OffGladiusTrainer::ascent_step(int k) {
   ascent.mask = b.batches.masks(k);
   ascent.grad_xi = b.grad_xi.data();
   ascent.metrics = b.metrics.data();
-  backend_.ascent_update(xi_layout_, s, pair_stride, b.xi_hidden.data(), b.xi_out.data(), ascent,
-                         b.xi_grads.data(),
-                         AdamArgs{R, xi_layout_.stride(), b.xi_params.data(), b.xi_grads.data(),
-                                  b.xi_m.data(), b.xi_v.data(), b.xi_step_size.data(), config_.adam,
-                                  b.counters.data() + kXiStep, b.counters.data() + kIteration});
+  backend_.ascent_gradient(xi_layout_, b.xi_params.data(), s, pair_stride, b.xi_hidden.data(),
+                           b.xi_out.data(), ascent, b.xi_grads.data());
+  backend_.adam_step(AdamArgs{R, xi_layout_.stride(), b.xi_params.data(), b.xi_grads.data(),
+                              b.xi_m.data(), b.xi_v.data(), b.xi_step_size.data(), config_.adam,
+                              b.counters.data() + kXiStep, b.counters.data() + kIteration});
 }
 
 void OffGladiusTrainer::descent_step() {

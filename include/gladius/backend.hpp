@@ -248,13 +248,6 @@ class Backend {
   virtual void ascent_gradient(const MlpLayout& layout, const float* params, const float* input,
                                std::size_t input_replica_stride, float* hidden, float* output,
                                const AscentArgs& loss, float* grad_params);
-  // One xi step's whole update: ascent_gradient(layout, adam.params, ...) into grad_params, then
-  // adam_step(adam). adam.grads must be grad_params, adam.replicas loss.replicas and adam.stride
-  // the layout's stride. The default runs the two; a backend may fuse Adam into the gradient's
-  // last pass, computing the same numbers.
-  virtual void ascent_update(const MlpLayout& layout, const float* input,
-                             std::size_t input_replica_stride, float* hidden, float* output,
-                             const AscentArgs& loss, float* grad_params, const AdamArgs& adam);
   virtual void cql_loss(const CqlArgs& args) = 0;
   virtual void optidice_loss(const OptiDiceArgs& args) = 0;
   virtual void adam_step(const AdamArgs& args) = 0;
@@ -279,11 +272,6 @@ class Backend {
   // is loss.xi, and the layout's outputs are the loss's actions. Throws std::invalid_argument.
   static void require_ascent_gradient_buffers(const MlpLayout& layout, const float* output,
                                               const AscentArgs& loss);
-  // What ascent_update needs beyond ascent_gradient and adam_step, checked before anything
-  // runs: every Adam buffer is given, adam.grads is grad_params, and adam's replicas and
-  // stride are the loss's and the layout's. Throws std::invalid_argument.
-  static void require_ascent_update_args(const MlpLayout& layout, const AscentArgs& loss,
-                                         const float* grad_params, const AdamArgs& adam);
 
  private:
   friend class DeviceBuffer;

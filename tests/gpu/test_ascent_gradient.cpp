@@ -1,8 +1,8 @@
 // Backend::ascent_gradient, the xi step's forward + ascent loss + backward, which the CUDA
 // backend fuses (kernels/ascent_gradient.cu): against the CPU backend on fresh random inputs,
-// bit for bit against the CUDA backend's own unfused operations, and its refusals. And
-// Backend::ascent_update, the same with the xi step's Adam update: against the CPU backend, run
-// twice bit for bit, and its refusals.
+// bit for bit against the CUDA backend's own unfused operations, and its refusals. And the
+// trainer's whole xi update, ascent_gradient then adam_step: against the CPU backend, and run
+// twice bit for bit.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -183,8 +183,8 @@ struct UpdateResult {
   std::vector<std::int64_t> counters;  // the xi step count, the schedule clock
 };
 
-// `steps` xi updates (ascent_update) on the same batch. Adam's step sizes differ per replica, and
-// the schedule is the inverse-time one.
+// `steps` xi updates (ascent_gradient, then adam_step) on the same batch. Adam's step sizes differ
+// per replica, and the schedule is the inverse-time one.
 UpdateResult run_ascent_updates(Backend& backend, const MlpLayout& layout, const AscentCase& c,
                                 const AscentInputs& in, int steps) {
   const std::size_t R = c.replicas;
@@ -199,8 +199,9 @@ UpdateResult run_ascent_updates(Backend& backend, const MlpLayout& layout, const
                       m.data(),        v.data(),           step_size.data(), AdamConfig{},
                       counters.data(), counters.data() + 1};
   for (int step = 0; step < steps; ++step) {
-    backend.ascent_update(layout, d.input.data(), in.input_stride, d.hidden.data(), d.xi.data(),
-                          d.loss, d.grad_params.data(), adam);
+    backend.ascent_gradient(layout, d.params.data(), d.input.data(), in.input_stride,
+                            d.hidden.data(), d.xi.data(), d.loss, d.grad_params.data());
+    backend.adam_step(adam);
   }
   return UpdateResult{download(backend, d.params), download(backend, m),
                       download(backend, v),        download(backend, d.grad_params),
@@ -275,34 +276,6 @@ TEST(CudaAscentGradient, RefusesMismatchedBuffersAndShapes) {
   EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 512, no_batch, x + 1536),
                std::invalid_argument);
   EXPECT_THROW(cuda->ascent_gradient(layout, x, x, 0, hidden, x + 512, loss, nullptr),
-               std::invalid_argument);
-
-  // ascent_update: Adam must step on the gradient just computed, of the same replicas and shape.
-  auto counters = cuda->allocate_array<std::int64_t>(2);
-  auto step_size = cuda->allocate_array<StepSize>(1);
-  const AdamArgs adam{1,
-                      layout.stride(),
-                      x,
-                      x + 1536,
-                      x + 3584,
-                      x + 3800,
-                      step_size.data(),
-                      AdamConfig{},
-                      counters.data(),
-                      counters.data() + 1};
-  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1700, adam),
-               std::invalid_argument);
-  AdamArgs two = adam;
-  two.replicas = 2;
-  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1536, two),
-               std::invalid_argument);
-  AdamArgs wide = adam;
-  wide.stride = layout.stride() + 4;
-  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1536, wide),
-               std::invalid_argument);
-  AdamArgs no_m = adam;
-  no_m.m = nullptr;
-  EXPECT_THROW(cuda->ascent_update(layout, x, 0, hidden, x + 512, loss, x + 1536, no_m),
                std::invalid_argument);
 }
 
