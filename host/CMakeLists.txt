@@ -34,7 +34,8 @@ include(cli/sources.cmake)
 add_executable(gladius_cli ${gladius_cli_sources})
 set_target_properties(gladius_cli PROPERTIES OUTPUT_NAME gladius
                       RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-target_include_directories(gladius_cli PRIVATE ${PROJECT_SOURCE_DIR})
+target_include_directories(gladius_cli PRIVATE ${PROJECT_SOURCE_DIR}
+                           ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(gladius_cli PRIVATE gladius_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
 if(GLADIUS_MPI)
   target_compile_definitions(gladius_cli PRIVATE GLADIUS_HAVE_MPI=1)

@@ -14,5 +14,7 @@ void register_collect_command(CLI::App& app);
 void register_ppo_command(CLI::App& app);
 // Also registers sweep-merge.
 void register_sweep_command(CLI::App& app);
+// Runs ppo, collect and train as child processes of the same executable.
+void register_reproduce_command(CLI::App& app);
 
 }  // namespace gladius::cli

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   gladius::cli::register_collect_command(app);
   gladius::cli::register_ppo_command(app);
   gladius::cli::register_sweep_command(app);
+  gladius::cli::register_reproduce_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

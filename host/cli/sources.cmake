@@ -11,4 +11,19 @@ set(gladius_cli_sources
   cli/sweep_command.cpp
   cli/sweep_mpi.cpp
   cli/sweep_results.cpp
+  cli/reproduce_command.cpp
+  cli/reproduce_plan.cpp
+  cli/reproduce_results.cpp
+  cli/task_runner.cpp
+  cli/child_process.cpp
+  cli/progress_printer.cpp
+  cli/curve_plotting.cpp
 )
+
+# The plot script of `gladius reproduce`, kept as a Python file and compiled into the driver as
+# a string (host/cli/plot_curves_script.hpp in the build tree); editing it re-runs CMake.
+set(gladius_plot_script ${CMAKE_CURRENT_LIST_DIR}/plot_curves.py)
+file(READ ${gladius_plot_script} gladius_plot_curves_py)
+configure_file(${CMAKE_CURRENT_LIST_DIR}/plot_curves_script.hpp.in
+               ${PROJECT_BINARY_DIR}/generated/host/cli/plot_curves_script.hpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${gladius_plot_script})
