@@ -4,6 +4,7 @@
 //   lr = c1 or c1 / (c2 + *schedule_clock + 1)  (the schedule runs on the iteration clock)
 // (the shared scheduled_step_size / adam_bias_correction, so both backends round alike)
 //   m <- b1 m + (1-b1) g;  v <- b2 v + (1-b2) g^2;  p <- p - lr_t m/bias1 / (sqrt(v/bias2) + eps)
+// with the replica's optional gradient clipping and decoupled weight decay (StepSize).
 // Grid (chunks, replicas); each thread updates 4 consecutive floats (16-byte accesses when the
 // stride allows). Every block reads *step, then takes a ticket; the block that takes the last
 // ticket (every block has read *step by then) advances *step and resets the ticket. So one
@@ -22,7 +23,7 @@ inline constexpr int kAdamVector = 4;
 
 // The floats [i0, i0 + 4) of the replica block starting at `base`.
 __device__ void update(const AdamArgs& args, std::size_t base, std::size_t i0, float lr,
-                       float bias1, float bias2) {
+                       float bias1, float bias2, float clip, float decay) {
   const AdamConfig c = args.config;
   const std::size_t offset = base + i0;
   float* p = args.params + offset;
@@ -37,17 +38,17 @@ __device__ void update(const AdamArgs& args, std::size_t base, std::size_t i0, f
     float4 pv = *reinterpret_cast<float4*>(p), mv = *reinterpret_cast<float4*>(m);
     float4 vv = *reinterpret_cast<float4*>(v);
     const float4 gv = *reinterpret_cast<const float4*>(g);
-    adam_update(pv.x, mv.x, vv.x, gv.x, lr, c.beta1, c.beta2, c.eps, bias1, bias2);
-    adam_update(pv.y, mv.y, vv.y, gv.y, lr, c.beta1, c.beta2, c.eps, bias1, bias2);
-    adam_update(pv.z, mv.z, vv.z, gv.z, lr, c.beta1, c.beta2, c.eps, bias1, bias2);
-    adam_update(pv.w, mv.w, vv.w, gv.w, lr, c.beta1, c.beta2, c.eps, bias1, bias2);
+    adam_update(pv.x, mv.x, vv.x, gv.x, lr, c.beta1, c.beta2, c.eps, bias1, bias2, clip, decay);
+    adam_update(pv.y, mv.y, vv.y, gv.y, lr, c.beta1, c.beta2, c.eps, bias1, bias2, clip, decay);
+    adam_update(pv.z, mv.z, vv.z, gv.z, lr, c.beta1, c.beta2, c.eps, bias1, bias2, clip, decay);
+    adam_update(pv.w, mv.w, vv.w, gv.w, lr, c.beta1, c.beta2, c.eps, bias1, bias2, clip, decay);
     *reinterpret_cast<float4*>(p) = pv;
     *reinterpret_cast<float4*>(m) = mv;
     *reinterpret_cast<float4*>(v) = vv;
   } else {
     const std::size_t n = min(std::size_t(kAdamVector), args.stride - i0);
     for (std::size_t k = 0; k < n; ++k)
-      adam_update(p[k], m[k], v[k], g[k], lr, c.beta1, c.beta2, c.eps, bias1, bias2);
+      adam_update(p[k], m[k], v[k], g[k], lr, c.beta1, c.beta2, c.eps, bias1, bias2, clip, decay);
   }
 }
 
@@ -63,7 +64,9 @@ __global__ void __launch_bounds__(kAdamThreads) adam_kernel(AdamArgs args, unsig
 
   const std::size_t base = std::size_t(r) * args.stride;
   const std::size_t i0 = (std::size_t(blockIdx.x) * kAdamThreads + threadIdx.x) * kAdamVector;
-  if (i0 < args.stride) update(args, base, i0, lr, bias1, bias2);
+  if (i0 < args.stride) {
+    update(args, base, i0, lr, bias1, bias2, step_size.grad_clip, step_size.weight_decay);
+  }
 
   __syncthreads();  // every thread of the block has read *step
   if (threadIdx.x == 0) {

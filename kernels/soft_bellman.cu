@@ -2,6 +2,8 @@
 // gladius::descent_row / ascent_row so that GPU and CPU compute the same function.
 //
 //   descent: L = mean_n [ (r + g m V(s') - Q(s)[a])^2 - g^2 (m V(s') - xi(s)[a])^2 ]
+//            (the paper's shape; a replica's DescentShape may weight, Huberise or take the
+//            absolute value of the row loss)
 //   ascent:  D = mean_n (m V(s') - xi(s)[a])^2
 //
 // One block of 1024 threads per replica: its threads stride over the batch rows, then a CUB
@@ -18,19 +20,20 @@ namespace {
 
 inline constexpr int kLossThreads = 1024;  // one row per thread at the paper's batch
 
-struct LossPair {
-  float loss;
-  float q_sa;
+// What the descent reduces over its rows: sums, and the largest |Q(s)[b]|.
+struct DescentPartials {
+  float loss, q_sa, td, debias, negative, max_abs_q;
 };
 
-struct SumPair {
-  __device__ LossPair operator()(const LossPair& x, const LossPair& y) const {
-    return {x.loss + y.loss, x.q_sa + y.q_sa};
+struct CombineDescentPartials {
+  __device__ DescentPartials operator()(const DescentPartials& x, const DescentPartials& y) const {
+    return {x.loss + y.loss,     x.q_sa + y.q_sa,         x.td + y.td,
+            x.debias + y.debias, x.negative + y.negative, fmaxf(x.max_abs_q, y.max_abs_q)};
   }
 };
 
 __global__ void __launch_bounds__(kLossThreads) soft_bellman_descent_kernel(DescentArgs args) {
-  using BlockReduce = cub::BlockReduce<LossPair, kLossThreads>;
+  using BlockReduce = cub::BlockReduce<DescentPartials, kLossThreads>;
   __shared__ typename BlockReduce::TempStorage temp;
 
   const int r = blockIdx.x;
@@ -45,24 +48,34 @@ __global__ void __launch_bounds__(kLossThreads) soft_bellman_descent_kernel(Desc
   const float* reward = args.reward + std::size_t(r) * batch;
   const float* mask = args.mask + std::size_t(r) * batch;
   const float lambda = args.lambda[r];
+  const DescentShape shape = args.shape != nullptr ? args.shape[r] : DescentShape{};
   const float scale = 1.0f / float(batch);
 
-  LossPair sum{0.0f, 0.0f};
+  DescentPartials sum{0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
   for (int n = threadIdx.x; n < batch; n += kLossThreads) {
     const std::size_t row = std::size_t(n) * actions;
     const int a = action[n];
     const DescentRowResult<float> res =
         descent_row(q_s + row, q_next + row, actions, a, reward[n], mask[n], xi[row + a],
-                    args.gamma, lambda, scale, grad_s + row, grad_next + row);
+                    args.gamma, lambda, scale, grad_s + row, grad_next + row, shape.debias_weight,
+                    shape.huber, shape.abs_residual != 0);
     sum.loss += res.loss;
     sum.q_sa += res.q_sa;
+    sum.td += res.td;
+    sum.debias += res.debias;
+    sum.negative += res.negative;
+    for (int j = 0; j < actions; ++j) sum.max_abs_q = fmaxf(sum.max_abs_q, fabsf(q_s[row + j]));
   }
-  const LossPair total = BlockReduce(temp).Reduce(sum, SumPair{});
+  const DescentPartials total = BlockReduce(temp).Reduce(sum, CombineDescentPartials{});
   if (threadIdx.x == 0) {
     float* m = args.metrics + std::size_t(r) * kNumMetrics;
     m[kDescentLossSum] += total.loss * scale;
     m[kMeanQSum] += total.q_sa * scale;
     m[kDescentSteps] += 1.0f;
+    m[kTdTermSum] += total.td * scale;
+    m[kDebiasTermSum] += total.debias * scale;
+    m[kNegativeRowsSum] += total.negative * scale;
+    m[kMaxAbsQ] = fmaxf(m[kMaxAbsQ], total.max_abs_q);
   }
 }
 

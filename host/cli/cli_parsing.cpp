@@ -38,7 +38,10 @@ std::vector<int> parse_hidden(const std::string& text, const std::string& flag) 
   return widths;
 }
 
-std::vector<float> parse_positive_list(const std::string& text, const std::string& flag) {
+namespace {
+
+std::vector<float> parse_number_list(const std::string& text, const std::string& flag,
+                                     bool allow_zero) {
   std::vector<float> values;
   for (const std::string& part : split(text)) {
     std::size_t used = 0;
@@ -48,14 +51,26 @@ std::vector<float> parse_positive_list(const std::string& text, const std::strin
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used == 0 || used != part.size() || !std::isfinite(value) || value <= 0) {
-      throw std::invalid_argument(flag + " '" + text +
-                                  "' is invalid: expected positive numbers separated by commas");
+    if (used == 0 || used != part.size() || !std::isfinite(value) || value < 0 ||
+        (value == 0 && !allow_zero)) {
+      throw std::invalid_argument(flag + " '" + text + "' is invalid: expected " +
+                                  (allow_zero ? "non-negative" : "positive") +
+                                  " numbers separated by commas");
     }
     values.push_back(static_cast<float>(value));
   }
   if (values.empty()) throw std::invalid_argument(flag + " needs at least one value");
   return values;
+}
+
+}  // namespace
+
+std::vector<float> parse_positive_list(const std::string& text, const std::string& flag) {
+  return parse_number_list(text, flag, false);
+}
+
+std::vector<float> parse_nonnegative_list(const std::string& text, const std::string& flag) {
+  return parse_number_list(text, flag, true);
 }
 
 }  // namespace gladius::cli

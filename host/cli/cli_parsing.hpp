@@ -10,5 +10,7 @@ namespace gladius::cli {
 std::vector<int> parse_hidden(const std::string& text, const std::string& flag);
 // "3e-4" or "3e-4,1e-3": positive finite numbers. Throws naming `flag`.
 std::vector<float> parse_positive_list(const std::string& text, const std::string& flag);
+// "0,0.5,1": finite numbers >= 0 (a stabiliser's grid, 0 being "off"). Throws naming `flag`.
+std::vector<float> parse_nonnegative_list(const std::string& text, const std::string& flag);
 
 }  // namespace gladius::cli

@@ -24,9 +24,11 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include "gladius/backend.hpp"
 #include "gladius/checkpoint.hpp"
@@ -34,6 +36,7 @@
 #include "gladius/dataset.hpp"
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
+#include "gladius/off_gladius_presets.hpp"
 #include "gladius/off_gladius_trainer.hpp"
 #include "gladius/optidice_trainer.hpp"
 #include "host/cli/cli_parsing.hpp"
@@ -50,7 +53,8 @@ namespace fs = std::filesystem;
 
 struct TrainOptions {
   std::string dataset, out, config, backend = "cpu", hidden, lr_q, lr_xi, lambda;
-  std::string metrics_format = "csv", schedule;
+  std::string metrics_format = "csv", schedule, preset = "paper";
+  std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay;
   std::string env, eval_policy = "greedy", algo = "off-gladius";
   std::optional<float> cql_alpha, optidice_alpha;
   std::optional<std::int64_t> target_update_every;
@@ -64,8 +68,46 @@ struct TrainOptions {
   bool force = false;
 };
 
+// The stabiliser flags, each a comma-separated list that joins the replica grid.
+struct StabiliserLists {
+  std::vector<float> debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay;
+  bool any = false;
+};
+
+StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& base) {
+  StabiliserLists l;
+  auto list = [&](const std::string& text, const char* flag, float fallback) {
+    if (text.empty()) return std::vector<float>{fallback};
+    l.any = true;
+    return parse_nonnegative_list(text, flag);
+  };
+  l.debias_weight = list(o.debias_weight, "--debias-weight", base.debias_weight);
+  l.huber = list(o.huber, "--huber", base.huber);
+  l.abs_residual = list(o.abs_residual, "--abs-residual", base.abs_residual ? 1.0f : 0.0f);
+  for (float v : l.abs_residual) {
+    if (v != 0 && v != 1) {
+      throw std::invalid_argument("--abs-residual '" + o.abs_residual +
+                                  "' is invalid: expected 0 (off) or 1 (on), comma-separated");
+    }
+  }
+  l.grad_clip = list(o.grad_clip, "--grad-clip", base.grad_clip);
+  l.weight_decay = list(o.weight_decay, "--weight-decay", base.weight_decay);
+  l.lr_decay = list(o.lr_decay, "--lr-decay", base.lr_decay);
+  return l;
+}
+
 OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta) {
   OffGladiusConfig c = algo_common_defaults(o.algo, meta.env_id);
+  const OffGladiusPreset preset = parse_off_gladius_preset(o.preset);
+  if (preset != OffGladiusPreset::kPaper) {
+    if (o.algo != "off-gladius") {
+      throw std::invalid_argument("--preset " + o.preset +
+                                  " is an Off-GLADIUS setting; it needs "
+                                  "--algo off-gladius");
+    }
+    apply_off_gladius_preset(preset, c);
+    std::cout << "using the " << o.preset << " preset\n";
+  }
   if (is_paper_env(meta.env_id)) {
     if (o.algo == "cql") {
       std::cout << "using the CQL defaults for " << meta.env_id << "\n";
@@ -86,9 +128,16 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
   if (o.schedule == "constant") c.schedule = StepSchedule::kConstant;
   if (o.schedule == "inverse_time") c.schedule = StepSchedule::kInverseTime;
 
-  // The replica grid: every combination of seeds x lr_q x lr_xi x lambda.
+  // The replica grid: every combination of seeds x lr_q x lr_xi x lambda x the stabilisers.
   const ReplicaConfig base = c.replicas.front();
-  const bool grid = !o.lr_q.empty() || !o.lr_xi.empty() || !o.lambda.empty() || o.seeds || o.seed;
+  const StabiliserLists stab = parse_stabilisers(o, base);
+  if (stab.any && o.algo != "off-gladius") {
+    throw std::invalid_argument(
+        "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay and --lr-decay "
+        "are Off-GLADIUS options; they need --algo off-gladius");
+  }
+  const bool grid =
+      !o.lr_q.empty() || !o.lr_xi.empty() || !o.lambda.empty() || o.seeds || o.seed || stab.any;
   if (grid) {
     const auto lr_q =
         o.lr_q.empty() ? std::vector<float>{base.lr_q} : parse_positive_list(o.lr_q, "--lr-q");
@@ -103,9 +152,26 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
     for (float q : lr_q)
       for (float x : lr_xi)
         for (float l : lambda)
-          for (int s = 0; s < seeds; ++s)
-            c.replicas.push_back(
-                ReplicaConfig{first_seed + static_cast<std::uint64_t>(s), q, x, l});
+          for (float dw : stab.debias_weight)
+            for (float hu : stab.huber)
+              for (float ab : stab.abs_residual)
+                for (float gc : stab.grad_clip)
+                  for (float wd : stab.weight_decay)
+                    for (float ld : stab.lr_decay)
+                      for (int s = 0; s < seeds; ++s) {
+                        ReplicaConfig r = base;
+                        r.seed = first_seed + static_cast<std::uint64_t>(s);
+                        r.lr_q = q;
+                        r.lr_xi = x;
+                        r.lambda = l;
+                        r.debias_weight = dw;
+                        r.huber = hu;
+                        r.abs_residual = ab != 0;
+                        r.grad_clip = gc;
+                        r.weight_decay = wd;
+                        r.lr_decay = ld;
+                        c.replicas.push_back(r);
+                      }
   }
   c.validate();
   return c;
@@ -136,15 +202,22 @@ using EvalRow = std::vector<std::optional<EvalResult>>;  // per replica
 
 class MetricsLog {
  public:
-  MetricsLog(const fs::path& file, bool jsonl) : jsonl_(jsonl), out_(file, std::ios::trunc) {
+  // `num_actions` columns greedy_a<k> carry the probe's greedy-action shares.
+  MetricsLog(const fs::path& file, bool jsonl, int num_actions)
+      : jsonl_(jsonl), num_actions_(num_actions), out_(file, std::ios::trunc) {
     if (!out_) throw std::runtime_error(file.string() + ": cannot open for writing");
     if (!jsonl_) {
       out_ << "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
-              "it_per_s,elapsed_s,eval_return,eval_std\n";
+              "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,td_term,"
+              "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
+      for (int a = 0; a < num_actions_; ++a) out_ << "greedy_a" << a << ',';
+      out_ << "it_per_s,elapsed_s,eval_return,eval_std\n";
     }
   }
+  // `probe` is set for Off-GLADIUS only; the baselines leave its columns and the loss
+  // diagnostics empty.
   void write(const TrainingMetrics& m, const OffGladiusConfig& c, double it_per_s, double elapsed,
-             const EvalRow& eval) {
+             const EvalRow& eval, const std::optional<ProbeDiagnostics>& probe) {
     for (std::size_t r = 0; r < c.replicas.size(); ++r) {
       const ReplicaConfig& rc = c.replicas[r];
       const std::optional<EvalResult>& e = eval.at(r);
@@ -158,15 +231,41 @@ class MetricsLog {
                                {"descent_loss", m.descent_loss[r]},
                                {"ascent_loss", m.ascent_loss[r]},
                                {"mean_q", m.mean_q[r]},
+                               {"debias_weight", rc.debias_weight},
+                               {"huber", rc.huber},
+                               {"abs_residual", rc.abs_residual},
+                               {"grad_clip", rc.grad_clip},
+                               {"weight_decay", rc.weight_decay},
+                               {"lr_decay", rc.lr_decay},
                                {"it_per_s", it_per_s},
                                {"elapsed_s", elapsed},
                                {"eval_return", e ? nlohmann::json(e->mean) : nlohmann::json()},
                                {"eval_std", e ? nlohmann::json(e->std) : nlohmann::json()}};
+        if (probe) {
+          line["td_term"] = m.td_term[r];
+          line["debias_term"] = m.debias_term[r];
+          line["negative_rows"] = m.negative_rows[r];
+          line["max_abs_q"] = m.max_abs_q[r];
+          line["q_grad_norm"] = probe->q_grad_norm[r];
+          line["xi_grad_norm"] = probe->xi_grad_norm[r];
+          line["greedy_share"] = probe->greedy_share[r];
+        }
         out_ << line.dump() << "\n";
       } else {
         out_ << m.iteration << ',' << r << ',' << rc.seed << ',' << rc.lr_q << ',' << rc.lr_xi
              << ',' << rc.lambda << ',' << m.descent_loss[r] << ',' << m.ascent_loss[r] << ','
-             << m.mean_q[r] << ',' << it_per_s << ',' << elapsed << ',';
+             << m.mean_q[r] << ',' << rc.debias_weight << ',' << rc.huber << ','
+             << (rc.abs_residual ? 1 : 0) << ',' << rc.grad_clip << ',' << rc.weight_decay << ','
+             << rc.lr_decay << ',';
+        if (probe) {
+          out_ << m.td_term[r] << ',' << m.debias_term[r] << ',' << m.negative_rows[r] << ','
+               << m.max_abs_q[r] << ',' << probe->q_grad_norm[r] << ',' << probe->xi_grad_norm[r]
+               << ',';
+          for (double share : probe->greedy_share[r]) out_ << share << ',';
+        } else {
+          out_ << std::string(6 + static_cast<std::size_t>(num_actions_), ',');
+        }
+        out_ << it_per_s << ',' << elapsed << ',';
         if (e) {
           out_ << e->mean << ',' << e->std;
         } else {
@@ -180,8 +279,24 @@ class MetricsLog {
 
  private:
   bool jsonl_;
+  int num_actions_;
   std::ofstream out_;
 };
+
+// A fixed set of dataset observations (the same in every run of the dataset) on which the
+// greedy-action shares are read.
+std::vector<float> probe_states(const Dataset& data, int rows) {
+  std::vector<float> obs;
+  obs.reserve(static_cast<std::size_t>(rows) * data.obs_dim);
+  std::mt19937_64 rng(0x70726f6265ull);
+  std::uniform_int_distribution<std::size_t> pick(0, data.size() - 1);
+  for (int i = 0; i < rows; ++i) {
+    const std::size_t row = pick(rng);
+    const float* s = data.obs.data() + row * data.obs_dim;
+    obs.insert(obs.end(), s, s + data.obs_dim);
+  }
+  return obs;
+}
 
 // The environment the policies are evaluated in: it must fit the dataset's observations and
 // actions, which is what the Q networks are built for.
@@ -220,9 +335,12 @@ EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer
 // --env) iterations, then writes the checkpoint. Written once for every trainer.
 template <class Trainer>
 void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
-                   const OffGladiusConfig& config, const fs::path& out) {
+                   const OffGladiusConfig& config, const fs::path& out, const Dataset& data) {
   const bool evaluate = !o.env.empty();
-  MetricsLog log(out / ("metrics." + o.metrics_format), o.metrics_format == "jsonl");
+  MetricsLog log(out / ("metrics." + o.metrics_format), o.metrics_format == "jsonl",
+                 data.num_actions);
+  constexpr int kProbeRows = 512;
+  const std::vector<float> probe_obs = probe_states(data, kProbeRows);
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
   auto next_multiple = [](std::int64_t at, std::int64_t every) { return (at / every + 1) * every; };
@@ -244,7 +362,12 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
       eval = evaluate_replicas(o, backend, trainer, config);
       last = std::chrono::steady_clock::now();  // it/s counts training, not evaluation
     }
-    log.write(m, config, it_per_s, elapsed, eval);
+    std::optional<ProbeDiagnostics> probe;
+    if constexpr (std::is_same_v<Trainer, OffGladiusTrainer>) {
+      probe = trainer.probe(probe_obs, kProbeRows);
+      last = std::chrono::steady_clock::now();  // nor the probe
+    }
+    log.write(m, config, it_per_s, elapsed, eval, probe);
     std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
               << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
     if (eval[0]) {
@@ -321,6 +444,7 @@ void run_train(const TrainOptions& o) {
       optidice ? build_optidice_config(o, meta, config) : OptiDiceConfig{};
 
   nlohmann::json record = {{"algo", o.algo},
+                           {"preset", o.preset},
                            {"dataset", o.dataset},
                            {"env_id", meta.env_id},
                            {"transitions", data.size()},
@@ -347,15 +471,15 @@ void run_train(const TrainOptions& o) {
   if (cql) {
     CqlTrainer trainer(*backend, data, cql_config);
     announce("CQL", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out);
+    train_and_log(o, *backend, trainer, config, out, data);
   } else if (optidice) {
     OptiDiceTrainer trainer(*backend, data, optidice_config);
     announce("OptiDICE", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out);
+    train_and_log(o, *backend, trainer, config, out, data);
   } else {
     OffGladiusTrainer trainer(*backend, data, config);
     announce("Off-GLADIUS", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out);
+    train_and_log(o, *backend, trainer, config, out, data);
   }
 }
 
@@ -392,6 +516,23 @@ void register_train_command(CLI::App& app) {
       ->check(CLI::IsMember({"constant", "inverse_time"}));
   cmd->add_option("--schedule-c2", o->schedule_c2, "c2 of the inverse_time schedule");
   cmd->add_option("--hidden", o->hidden, "Hidden widths, e.g. 128,128, or none (linear)");
+  cmd->add_option("--preset", o->preset,
+                  "Off-GLADIUS settings: paper (Appendix B.2, default), stable (see "
+                  "docs/REPRODUCTION.md) or authors (the authors' public tuned setting); "
+                  "--config and flags apply on top")
+      ->check(CLI::IsMember({"paper", "stable", "authors"}));
+  cmd->add_option("--debias-weight", o->debias_weight,
+                  "Weight beta in [0,1] of the bias-correction term (1: the paper; list: grid)");
+  cmd->add_option("--huber", o->huber,
+                  "Huber threshold of the residual penalty (0: squared, the paper; list: grid)");
+  cmd->add_option("--abs-residual", o->abs_residual,
+                  "1: mean absolute row residual |delta^2 - beta g^2 e^2| (0: off; list: grid)");
+  cmd->add_option("--grad-clip", o->grad_clip,
+                  "Clip each gradient value to [-c, c] before Adam (0: off; list: grid)");
+  cmd->add_option("--weight-decay", o->weight_decay,
+                  "Decoupled (AdamW) weight decay of both networks (0: off; list: grid)");
+  cmd->add_option("--lr-decay", o->lr_decay,
+                  "Decay k of both step sizes, lr / (1 + k t) (0: off; list: grid)");
   cmd->add_option("--seed", o->seed, "Seed (first seed with --seeds)");
   cmd->add_option("--seeds", o->seeds, "Train this many seeds at once as replicas");
   cmd->add_option("--log-every", o->log_every, "Iterations between metric reads");

@@ -5,8 +5,16 @@ namespace gladius {
 nlohmann::json config_to_json(const OffGladiusConfig& c) {
   nlohmann::json replicas = nlohmann::json::array();
   for (const ReplicaConfig& r : c.replicas) {
-    replicas.push_back(
-        {{"seed", r.seed}, {"lr_q", r.lr_q}, {"lr_xi", r.lr_xi}, {"lambda", r.lambda}});
+    replicas.push_back({{"seed", r.seed},
+                        {"lr_q", r.lr_q},
+                        {"lr_xi", r.lr_xi},
+                        {"lambda", r.lambda},
+                        {"debias_weight", r.debias_weight},
+                        {"huber", r.huber},
+                        {"abs_residual", r.abs_residual},
+                        {"grad_clip", r.grad_clip},
+                        {"weight_decay", r.weight_decay},
+                        {"lr_decay", r.lr_decay}});
   }
   return {{"gamma", c.gamma},
           {"batch", c.batch},
@@ -40,8 +48,16 @@ OffGladiusConfig config_from_json(const nlohmann::json& j) {
   c.log_every = j.at("log_every").get<std::int64_t>();
   c.replicas.clear();
   for (const auto& r : j.at("replicas")) {
-    c.replicas.push_back(ReplicaConfig{r.at("seed").get<std::uint64_t>(), r.at("lr_q").get<float>(),
-                                       r.at("lr_xi").get<float>(), r.at("lambda").get<float>()});
+    ReplicaConfig rc{r.at("seed").get<std::uint64_t>(), r.at("lr_q").get<float>(),
+                     r.at("lr_xi").get<float>(), r.at("lambda").get<float>()};
+    // The stabilisers came later: a record without them ran the paper's defaults.
+    rc.debias_weight = r.value("debias_weight", rc.debias_weight);
+    rc.huber = r.value("huber", rc.huber);
+    rc.abs_residual = r.value("abs_residual", rc.abs_residual);
+    rc.grad_clip = r.value("grad_clip", rc.grad_clip);
+    rc.weight_decay = r.value("weight_decay", rc.weight_decay);
+    rc.lr_decay = r.value("lr_decay", rc.lr_decay);
+    c.replicas.push_back(rc);
   }
   return c;
 }

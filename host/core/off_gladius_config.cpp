@@ -54,6 +54,18 @@ void OffGladiusConfig::validate() const {
     check(positive_finite(r.lr_q), prefix + "lr_q", str(r.lr_q), "a positive learning rate");
     check(positive_finite(r.lr_xi), prefix + "lr_xi", str(r.lr_xi), "a positive learning rate");
     check(positive_finite(r.lambda), prefix + "lambda", str(r.lambda), "a positive temperature");
+    check(std::isfinite(r.debias_weight) && r.debias_weight >= 0 && r.debias_weight <= 1,
+          prefix + "debias_weight", str(r.debias_weight), "a weight in [0, 1] (1: the paper)");
+    check(std::isfinite(r.huber) && r.huber >= 0, prefix + "huber", str(r.huber),
+          "a non-negative Huber threshold (0: squared residuals)");
+    check(std::isfinite(r.grad_clip) && r.grad_clip >= 0, prefix + "grad_clip", str(r.grad_clip),
+          "a non-negative clipping value (0: off)");
+    check(std::isfinite(r.weight_decay) && r.weight_decay >= 0 && r.weight_decay < 1,
+          prefix + "weight_decay", str(r.weight_decay), "a decoupled weight decay in [0, 1)");
+    check(std::isfinite(r.lr_decay) && r.lr_decay >= 0 && r.lr_decay <= 1, prefix + "lr_decay",
+          str(r.lr_decay), "a decay rate k in [0, 1] of lr / (1 + k t) (0: off)");
+    check(r.lr_decay == 0 || schedule == StepSchedule::kConstant, prefix + "lr_decay",
+          str(r.lr_decay), "0 with schedule = \"inverse_time\", which sets the decay itself");
   }
 }
 
@@ -96,6 +108,16 @@ void read_replica(const cpptoml::table& table, ReplicaConfig& r, const std::stri
   if (auto v = table.get_as<double>("lr_q")) r.lr_q = static_cast<float>(*v);
   if (auto v = table.get_as<double>("lr_xi")) r.lr_xi = static_cast<float>(*v);
   if (auto v = table.get_as<double>("lambda")) r.lambda = static_cast<float>(*v);
+  if (auto v = table.get_as<double>("debias_weight")) r.debias_weight = static_cast<float>(*v);
+  if (auto v = table.get_as<double>("huber")) r.huber = static_cast<float>(*v);
+  if (table.contains("abs_residual")) {
+    auto v = table.get_as<bool>("abs_residual");
+    if (!v) throw std::invalid_argument(where + ": abs_residual must be true or false");
+    r.abs_residual = *v;
+  }
+  if (auto v = table.get_as<double>("grad_clip")) r.grad_clip = static_cast<float>(*v);
+  if (auto v = table.get_as<double>("weight_decay")) r.weight_decay = static_cast<float>(*v);
+  if (auto v = table.get_as<double>("lr_decay")) r.lr_decay = static_cast<float>(*v);
 }
 
 }  // namespace
@@ -109,17 +131,21 @@ OffGladiusConfig load_config_toml(const std::filesystem::path& file, OffGladiusC
     throw std::invalid_argument(where + ": not valid TOML: " + e.what());
   }
   static const std::set<std::string> kKnown = {
-      "gamma",     "batch",    "xi_steps",    "iterations", "hidden",     "init_gain",
-      "log_every", "schedule", "schedule_c2", "adam_beta1", "adam_beta2", "adam_eps",
-      "seed",      "lr_q",     "lr_xi",       "lambda",     "replica"};
+      "gamma",     "batch",        "xi_steps",    "iterations",   "hidden",     "init_gain",
+      "log_every", "schedule",     "schedule_c2", "adam_beta1",   "adam_beta2", "adam_eps",
+      "seed",      "lr_q",         "lr_xi",       "lambda",       "replica",    "debias_weight",
+      "huber",     "abs_residual", "grad_clip",   "weight_decay", "lr_decay"};
   for (const auto& [key, value] : *root) {
     if (!kKnown.count(key)) {
       throw std::invalid_argument(where + ": unknown key '" + key +
                                   "' (known: gamma, batch, xi_steps, iterations, hidden, "
                                   "init_gain, log_every, schedule, schedule_c2, adam_beta1, "
-                                  "adam_beta2, adam_eps, seed, lr_q, lr_xi, lambda, [[replica]])");
+                                  "adam_beta2, adam_eps, seed, lr_q, lr_xi, lambda, debias_weight, "
+                                  "huber, abs_residual, grad_clip, weight_decay, lr_decay, "
+                                  "[[replica]])");
     }
-    const bool numeric = key != "hidden" && key != "schedule" && key != "replica";
+    const bool numeric =
+        key != "hidden" && key != "schedule" && key != "replica" && key != "abs_residual";
     if (numeric && !value->is_value()) {
       throw std::invalid_argument(where + ": key '" + key + "' must be a number");
     }

@@ -9,6 +9,7 @@
 // Everything stays on the backend; the iteration counter lives there too, so the CUDA backend
 // replays the captured iteration without host work.
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -31,6 +32,7 @@ struct OffGladiusTrainer::Buffers {
   // Per-replica settings.
   DeviceArray<StepSize> q_step_size, xi_step_size;
   DeviceArray<float> lambda;
+  DeviceArray<DescentShape> descent_shape;
   DeviceArray<std::uint64_t> sampler_seeds;
   DeviceArray<std::int64_t> counters;
   // The iteration's xi_steps + 1 batches (streams 0 .. xi_steps) and their activations.
@@ -68,16 +70,17 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
 
   std::vector<float> q_init(qs), xi_init(xs), lambda(R);
   std::vector<StepSize> q_lr(R), xi_lr(R);
-  const int inverse_time = config_.schedule == StepSchedule::kInverseTime ? 1 : 0;
+  std::vector<DescentShape> shape(R);
   for (int r = 0; r < R; ++r) {
     const ReplicaConfig& rc = config_.replicas[r];
     orthogonal_init(q_layout_, derive_seed(rc.seed, kFirstNetworkInitStream), config_.init_gain,
                     q_init.data() + r * q_layout_.stride());
     orthogonal_init(xi_layout_, derive_seed(rc.seed, kSecondNetworkInitStream), config_.init_gain,
                     xi_init.data() + r * xi_layout_.stride());
-    q_lr[r] = StepSize{rc.lr_q, config_.schedule_c2, inverse_time, 0};
-    xi_lr[r] = StepSize{rc.lr_xi, config_.schedule_c2, inverse_time, 0};
+    q_lr[r] = replica_step_size(config_, rc, rc.lr_q);
+    xi_lr[r] = replica_step_size(config_, rc, rc.lr_xi);
     lambda[r] = rc.lambda;
+    shape[r] = rc.descent_shape();
   }
   upload(backend_, b.q_params, q_init);
   upload(backend_, b.xi_params, xi_init);
@@ -88,6 +91,8 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   upload(backend_, b.q_step_size, q_lr);
   upload(backend_, b.xi_step_size, xi_lr);
   upload(backend_, b.lambda, lambda);
+  b.descent_shape = backend_.allocate_array<DescentShape>(R);
+  upload(backend_, b.descent_shape, shape);
   b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
 
   const std::size_t K = static_cast<std::size_t>(config_.xi_steps);
@@ -166,6 +171,7 @@ void OffGladiusTrainer::descent_step() {
   descent.actions = num_actions_;
   descent.gamma = config_.gamma;
   descent.lambda = b.lambda.data();
+  descent.shape = b.descent_shape.data();
   descent.q = b.q_out.data();
   descent.xi = b.xi_out.data();
   descent.action = b.batches.actions(K);
@@ -245,6 +251,47 @@ void OffGladiusTrainer::set_iteration(std::int64_t iteration) {
   const std::vector<std::int64_t> counters = {iteration, iteration, iteration * config_.xi_steps};
   upload(backend_, buffers_->counters, counters);
   iteration_ = iteration;
+}
+
+ProbeDiagnostics OffGladiusTrainer::probe(const std::vector<float>& probe_obs, int rows) const {
+  const Buffers& b = *buffers_;
+  const int R = replicas();
+  const std::size_t d = static_cast<std::size_t>(q_layout_.spec().input_dim);
+  if (rows <= 0 || probe_obs.size() != static_cast<std::size_t>(rows) * d) {
+    throw std::invalid_argument("probe: expected rows x " + std::to_string(d) +
+                                " observation values");
+  }
+  ProbeDiagnostics p;
+  auto norms = [&](const float* grads, std::size_t stride, std::vector<double>& out) {
+    const std::vector<float> g = download(backend_, grads, stride * R);
+    for (int r = 0; r < R; ++r) {
+      double sum = 0;
+      for (std::size_t i = 0; i < stride; ++i) sum += double(g[r * stride + i]) * g[r * stride + i];
+      out.push_back(std::sqrt(sum));
+    }
+  };
+  norms(b.q_grads.data(), q_layout_.stride(), p.q_grad_norm);
+  norms(b.xi_grads.data(), xi_layout_.stride(), p.xi_grad_norm);
+
+  // Every replica's Q on the same probe rows (input replica stride 0).
+  const std::size_t n = static_cast<std::size_t>(rows), A = static_cast<std::size_t>(num_actions_);
+  auto input = backend_.allocate_array<float>(probe_obs.size());
+  auto hidden =
+      backend_.allocate_array<float>(std::max<std::size_t>(1, R * n * q_layout_.hidden_total()));
+  auto output = backend_.allocate_array<float>(R * n * A);
+  upload(backend_, input, probe_obs);
+  backend_.mlp_forward(q_layout_, R, rows, b.q_params.data(), input.data(), 0, hidden.data(),
+                       output.data());
+  const std::vector<float> q = download(backend_, output.data(), output.size());
+  for (int r = 0; r < R; ++r) {
+    std::vector<double> share(A, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const float* row = q.data() + (r * n + i) * A;
+      share[static_cast<std::size_t>(std::max_element(row, row + A) - row)] += 1.0 / double(n);
+    }
+    p.greedy_share.push_back(std::move(share));
+  }
+  return p;
 }
 
 std::vector<float> OffGladiusTrainer::evaluate_q(int replica, const std::vector<float>& obs,

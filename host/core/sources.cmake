@@ -5,6 +5,7 @@ set(gladius_core_sources
   core/backend.cpp
   core/backend_factory.cpp
   core/off_gladius_config.cpp
+  core/off_gladius_presets.cpp
   core/config_json.cpp
   core/trainer_support.cpp
   core/off_gladius_trainer.cpp

@@ -117,8 +117,29 @@ TrainingMetrics read_and_reset_metrics(Backend& backend, float* metrics, int rep
     m.descent_loss.push_back(x[kDescentLossSum] / descents);
     m.mean_q.push_back(x[kMeanQSum] / descents);
     m.ascent_loss.push_back(x[kAscentLossSum] / ascents);
+    m.td_term.push_back(x[kTdTermSum] / descents);
+    m.debias_term.push_back(x[kDebiasTermSum] / descents);
+    m.negative_rows.push_back(x[kNegativeRowsSum] / descents);
+    m.max_abs_q.push_back(x[kMaxAbsQ]);
   }
   return m;
+}
+
+StepSize replica_step_size(const OffGladiusConfig& config, const ReplicaConfig& replica, float lr) {
+  StepSize s;
+  if (replica.lr_decay > 0) {
+    const double k = replica.lr_decay;
+    s.c1 = static_cast<float>(lr / k);
+    s.c2 = static_cast<float>(1.0 / k - 1.0);
+    s.inverse_time = 1;
+  } else {
+    s.c1 = lr;
+    s.c2 = config.schedule_c2;
+    s.inverse_time = config.schedule == StepSchedule::kInverseTime ? 1 : 0;
+  }
+  s.grad_clip = replica.grad_clip;
+  s.weight_decay = replica.weight_decay;
+  return s;
 }
 
 }  // namespace gladius

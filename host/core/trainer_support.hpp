@@ -89,6 +89,12 @@ struct SampledBatches {
 // trainer's buffers, so two trainers must never share one.
 std::string unique_graph_key(const std::string& algorithm);
 
+// One replica's Adam step for a network whose base learning rate is `lr`: the run's schedule
+// (constant, or inverse_time c1 = lr, c2 = schedule_c2), or the replica's lr_decay k as
+// lr / (1 + k t) = (lr / k) / (1 / k - 1 + (t + 1)) on the inverse-time clock, with the
+// replica's gradient clipping and weight decay.
+StepSize replica_step_size(const OffGladiusConfig& config, const ReplicaConfig& replica, float lr);
+
 // Copies R x kNumMetrics accumulated metrics back, zeroes them, and returns their means.
 TrainingMetrics read_and_reset_metrics(Backend& backend, float* metrics, int replicas,
                                        std::int64_t iteration);

@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <new>
@@ -104,11 +105,15 @@ class CpuBackend final : public Backend {
       const auto result = cpu::descent_batch<float>(
           a.batch, a.actions, a.gamma, a.lambda[r], a.q + r * 2 * rows * width,
           a.xi + r * rows * width, a.action + r * rows, a.reward + r * rows, a.mask + r * rows,
-          a.grad_q + r * 2 * rows * width);
+          a.grad_q + r * 2 * rows * width, a.shape != nullptr ? a.shape[r] : DescentShape{});
       float* m = a.metrics + r * kNumMetrics;
       m[kDescentLossSum] += result.loss;
       m[kMeanQSum] += result.mean_q;
       m[kDescentSteps] += 1.0f;
+      m[kTdTermSum] += result.td;
+      m[kDebiasTermSum] += result.debias;
+      m[kNegativeRowsSum] += result.negative;
+      m[kMaxAbsQ] = std::max(m[kMaxAbsQ], result.max_abs_q);
     });
   }
 
@@ -195,7 +200,7 @@ class CpuBackend final : public Backend {
       for (std::ptrdiff_t i = 0; i < n; ++i) {
         const std::size_t k = base + static_cast<std::size_t>(i);
         adam_update<float>(a.params[k], a.m[k], a.v[k], a.grads[k], lr, a.config.beta1,
-                           a.config.beta2, a.config.eps, bias1, bias2);
+                           a.config.beta2, a.config.eps, bias1, bias2, s.grad_clip, s.weight_decay);
       }
     }
     *a.step = t;

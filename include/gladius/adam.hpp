@@ -17,9 +17,14 @@ struct AdamConfig {
 //   p <- p - lr * (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps)
 // bias1 = 1 - b1^t and bias2 = 1 - b2^t are passed in, computed once per step by
 // adam_bias_correction so that every backend rounds them the same way.
+// Two optional stabilisers (0 turns each off and leaves the plain update's bits):
+//   grad_clip > 0:     g <- clamp(g, -grad_clip, grad_clip) first (torch clip_grad_value_);
+//   weight_decay > 0:  p <- p (1 - lr weight_decay) before the step (decoupled, torch AdamW).
 template <class T>
 GLADIUS_HOST_DEVICE void adam_update(T& p, T& m, T& v, T g, T lr, T beta1, T beta2, T eps, T bias1,
-                                     T bias2) {
+                                     T bias2, T grad_clip = T(0), T weight_decay = T(0)) {
+  if (grad_clip > T(0)) g = g > grad_clip ? grad_clip : (g < -grad_clip ? -grad_clip : g);
+  if (weight_decay > T(0)) p = mul_rn(p, T(1) - mul_rn(lr, weight_decay));
   // Products rounded on their own (host_device.hpp mul_rn): the device rounds as the host.
   m = add_rn(mul_rn(beta1, m), mul_rn(T(1) - beta1, g));
   v = add_rn(mul_rn(beta2, v), mul_rn(mul_rn(T(1) - beta2, g), g));

@@ -15,6 +15,7 @@
 
 #include "gladius/adam.hpp"
 #include "gladius/mlp.hpp"
+#include "gladius/soft_bellman.hpp"
 
 namespace gladius {
 
@@ -56,25 +57,35 @@ class DeviceArray {
   std::size_t size_ = 0;
 };
 
-// Per-replica step size: lr_t = c1 when constant, c1 / (c2 + t) for the theory's schedule,
-// t being the optimizer's 1-based step count.
+// Per-replica optimizer step: the step size lr_t = c1 when constant, c1 / (c2 + t) for the
+// theory's schedule (t: AdamArgs::schedule_clock + 1), and the two optional stabilisers of the
+// step (gladius/adam.hpp adam_update): elementwise gradient clipping and decoupled weight decay.
 struct StepSize {
   float c1 = 3e-4f;
   float c2 = 0.0f;
   std::int32_t inverse_time = 0;
+  float grad_clip = 0.0f;     // > 0: each gradient value clamped to [-grad_clip, grad_clip]
+  float weight_decay = 0.0f;  // > 0: p <- (1 - lr_t weight_decay) p before the Adam step
   std::int32_t pad_ = 0;
 };
 
 // Metrics accumulated on the device per replica (kNumMetrics floats each), read at log
 // intervals. Descent adds its batch loss, the batch mean of Q(s)[a] and 1 step; ascent adds
-// its batch loss D and 1 step.
+// its batch loss D and 1 step. Off-GLADIUS's descent also adds the diagnostics of its loss: the
+// batch means of the TD term rho(delta) and of the bias-correction term gamma^2 rho(e), the
+// share of rows whose loss is negative, and keeps the largest |Q(s)[b]| seen (a running max, not
+// a sum). The baselines leave those four at 0.
 enum Metric : int {
   kDescentLossSum = 0,
   kMeanQSum = 1,
   kDescentSteps = 2,
   kAscentLossSum = 3,
   kAscentSteps = 4,
-  kNumMetrics = 5,
+  kTdTermSum = 5,
+  kDebiasTermSum = 6,
+  kNegativeRowsSum = 7,
+  kMaxAbsQ = 8,
+  kNumMetrics = 9,
 };
 
 // A dataset resident in device memory: n transitions, shared by all replicas.
@@ -117,6 +128,7 @@ struct DescentArgs {
   int actions = 0;
   float gamma = 0.99f;
   const float* lambda = nullptr;         // R
+  const DescentShape* shape = nullptr;   // R; null: the paper's loss for every replica
   const float* q = nullptr;              // R x 2B x A: Q(s) rows then Q(s') rows
   const float* xi = nullptr;             // R x B x A: xi(s)
   const std::int32_t* action = nullptr;  // R x B

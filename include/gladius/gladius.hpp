@@ -12,6 +12,7 @@
 #include "gladius/evaluation.hpp"
 #include "gladius/mlp.hpp"
 #include "gladius/off_gladius_config.hpp"
+#include "gladius/off_gladius_presets.hpp"
 #include "gladius/off_gladius_trainer.hpp"
 #include "gladius/optidice.hpp"
 #include "gladius/optidice_trainer.hpp"

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "gladius/adam.hpp"
+#include "gladius/soft_bellman.hpp"
 
 namespace gladius {
 
@@ -15,13 +16,29 @@ enum class StepSchedule {
   kInverseTime,  // lr_t = c1 / (c2 + t), c1 = lr, c2 = schedule_c2
 };
 
-// What one replica (one independent run) owns.
+// What one replica (one independent run) owns. Besides the seed and Algorithm 1's step sizes and
+// temperature, the stabilisers (docs/DESIGN.md section 12), all off by default (the paper):
+//   debias_weight, huber, abs_residual: the descent loss's DescentShape (gladius/soft_bellman.hpp);
+//   grad_clip, weight_decay: the Adam step's (gladius/adam.hpp), for both networks;
+//   lr_decay k: lr_t = lr / (1 + k t) for both networks, t the iterations completed before the
+//               update (the authors' public code's decay; needs schedule = constant).
+// Per replica, so that a grid over them trains in one launch.
 struct ReplicaConfig {
   std::uint64_t seed = 0;
   float lr_q = 3e-4f;
   float lr_xi = 3e-3f;
   float lambda = 1.0f;
+  float debias_weight = 1.0f;
+  float huber = 0.0f;
+  bool abs_residual = false;
+  float grad_clip = 0.0f;
+  float weight_decay = 0.0f;
+  float lr_decay = 0.0f;
   bool operator==(const ReplicaConfig&) const = default;
+
+  DescentShape descent_shape() const {
+    return DescentShape{debias_weight, huber, abs_residual ? 1 : 0, 0};
+  }
 };
 
 struct OffGladiusConfig {

@@ -19,6 +19,23 @@ struct TrainingMetrics {
   std::vector<double> descent_loss;
   std::vector<double> ascent_loss;
   std::vector<double> mean_q;
+  // Off-GLADIUS's loss diagnostics (0 for the baselines): the means of the TD term rho(delta)
+  // and of the bias-correction term gamma^2 rho(e) over the descent batches, the share of
+  // descent rows whose loss was negative, and the largest |Q(s)[b]| of any descent batch.
+  std::vector<double> td_term;
+  std::vector<double> debias_term;
+  std::vector<double> negative_rows;
+  std::vector<double> max_abs_q;
+};
+
+// What a log interval reads besides the metrics (host copies; never inside the training loop):
+// per replica, the L2 norms of the gradients of the last Q and xi updates, and the share of a
+// fixed set of probe states on which each action is greedy (argmax Q), to see a policy collapse
+// or swing.
+struct ProbeDiagnostics {
+  std::vector<double> q_grad_norm;
+  std::vector<double> xi_grad_norm;
+  std::vector<std::vector<double>> greedy_share;  // replica x action
 };
 
 // Network parameters and Adam state of one replica, as a checkpoint stores them.
@@ -54,6 +71,9 @@ class OffGladiusTrainer {
   // Restores a replica (e.g. from a checkpoint); `iteration` is where training resumes.
   void restore(int replica, const ReplicaState& state);
   void set_iteration(std::int64_t iteration);
+
+  // Gradient norms and greedy-action shares on `probe_obs` (rows x obs_dim floats).
+  ProbeDiagnostics probe(const std::vector<float>& probe_obs, int rows) const;
 
   // Q(s, .) of one replica for `rows` observations (host arrays), computed on the backend.
   std::vector<float> evaluate_q(int replica, const std::vector<float>& obs, int rows) const;

@@ -42,34 +42,85 @@ GLADIUS_HOST_DEVICE T soft_policy(const T* q, int n, T lambda, T* pi) {
   return m + lambda * math_log(sum);
 }
 
+// The shape of one replica's descent loss: the paper's squared residual by default, or one of
+// the stabilisers below (docs/DESIGN.md section 12). Per replica, so that a grid over them trains
+// in one launch.
+//   debias_weight  beta in [0, 1]: the loss is rho(delta) - beta gamma^2 rho(e). beta = 1 is the
+//                  paper; beta = 0 drops the bias correction (plain residual gradient), which is
+//                  exact when the environment is deterministic given (s, a).
+//   huber          kappa >= 0: rho(x) = x^2 for |x| <= kappa, 2 kappa |x| - kappa^2 beyond (equal
+//                  value and slope at kappa); 0 means rho(x) = x^2 everywhere.
+//   abs_residual   1: the row's loss is |rho(delta) - beta gamma^2 rho(e)|, so no row can lower
+//                  the loss by growing e = m V(s') - xi(s)[a] past delta.
+struct DescentShape {
+  float debias_weight = 1.0f;
+  float huber = 0.0f;
+  int abs_residual = 0;
+  int pad_ = 0;
+  bool operator==(const DescentShape&) const = default;
+};
+
+// rho(x) and rho'(x) / 2 of the shape above (kappa = 0: x^2 and x).
+template <class T>
+GLADIUS_HOST_DEVICE T residual_penalty(T x, T kappa) {
+  if (kappa > T(0)) {
+    const T ax = x < T(0) ? -x : x;
+    if (ax > kappa) return T(2) * kappa * ax - kappa * kappa;
+  }
+  return x * x;
+}
+
+template <class T>
+GLADIUS_HOST_DEVICE T residual_half_slope(T x, T kappa) {
+  if (kappa > T(0)) return x > kappa ? kappa : (x < -kappa ? -kappa : x);
+  return x;
+}
+
 // Per-row values of the descent loss (one transition (s, a, r, s', m)).
 template <class T>
 struct DescentRowResult {
-  T loss;  // delta^2 - gamma^2 e^2
-  T q_sa;  // Q(s)[a], for the mean-Q metric
+  T loss;      // rho(delta) - beta gamma^2 rho(e), or its absolute value
+  T q_sa;      // Q(s)[a], for the mean-Q metric
+  T td;        // rho(delta): the TD term
+  T debias;    // gamma^2 rho(e): the bias-correction term before its weight beta
+  T negative;  // 1 when rho(delta) - beta gamma^2 rho(e) < 0 (before any absolute value), else 0
 };
 
 // Descent loss of one row and its output gradients, each multiplied by `scale` (1/|B1|):
 //   delta = r + gamma m V(s') - Q(s)[a],   e = m V(s') - xi(s)[a]
-//   loss  = delta^2 - gamma^2 e^2
-//   dL/dQ(s)[b]  = -2 delta [b == a]
-//   dL/dQ(s')[b] = 2 gamma m (delta - gamma e) pi(b|s')
+//   l     = rho(delta) - beta gamma^2 rho(e),   loss = l, or |l| with abs_residual (s = sign l)
+//   dL/dQ(s)[b]  = -s rho'(delta) [b == a]
+//   dL/dQ(s')[b] = s gamma m (rho'(delta) - beta gamma rho'(e)) pi(b|s')
+// With the paper's shape (beta 1, squared, no abs) these are -2 delta and
+// 2 gamma m (delta - gamma e) pi, the same bits as the formula written that way.
 // grad_q_s and grad_q_next each receive n values. Requires n <= kMaxActions.
 template <class T>
 GLADIUS_HOST_DEVICE DescentRowResult<T> descent_row(const T* q_s, const T* q_next, int n,
                                                     int action, T reward, T mask, T xi_sa, T gamma,
-                                                    T lambda, T scale, T* grad_q_s,
-                                                    T* grad_q_next) {
+                                                    T lambda, T scale, T* grad_q_s, T* grad_q_next,
+                                                    T debias_weight = T(1), T huber = T(0),
+                                                    bool abs_residual = false) {
   const T v_next = soft_policy(q_next, n, lambda, grad_q_next);  // grad_q_next holds pi
   const T q_sa = q_s[action];
   const T delta = reward + gamma * mask * v_next - q_sa;
   const T e = mask * v_next - xi_sa;
-  const T coef = T(2) * gamma * mask * (delta - gamma * e) * scale;
+  const T td = residual_penalty(delta, huber);
+  const T debias = gamma * gamma * residual_penalty(e, huber);
+  T loss = td - debias_weight * debias;
+  const T negative = loss < T(0) ? T(1) : T(0);
+  T sign = T(1);
+  if (abs_residual && loss < T(0)) {
+    sign = T(-1);
+    loss = -loss;
+  }
+  const T d_delta = residual_half_slope(delta, huber);
+  const T d_e = residual_half_slope(e, huber);
+  const T coef = T(2) * gamma * mask * (d_delta - debias_weight * gamma * d_e) * sign * scale;
   for (int j = 0; j < n; ++j) {
-    grad_q_s[j] = j == action ? T(-2) * delta * scale : T(0);
+    grad_q_s[j] = j == action ? T(-2) * d_delta * sign * scale : T(0);
     grad_q_next[j] *= coef;
   }
-  return {delta * delta - gamma * gamma * e * e, q_sa};
+  return {loss, q_sa, td, debias, negative};
 }
 
 // Ascent (xi-regression) loss of one row and its gradient w.r.t. xi(s)[.], times `scale`:

@@ -125,6 +125,50 @@ TEST_F(CudaBackendTest, TrainerAgreesWithCpuBackend) {
   }
 }
 
+// Replicas with every stabiliser (docs/DESIGN.md section 12) train on the GPU as on the CPU, and
+// the loss diagnostics agree.
+TEST_F(CudaBackendTest, StabilisedTrainerAgreesWithCpuBackend) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const Dataset data = random_dataset(5000, 4, 3, rng);
+  OffGladiusConfig config = small_config();
+  config.replicas[0].debias_weight = 0.0f;
+  config.replicas[0].grad_clip = 0.5f;
+  config.replicas[0].lr_decay = 1e-3f;
+  config.replicas[1].huber = 0.3f;
+  config.replicas[1].abs_residual = true;
+  config.replicas[1].weight_decay = 1e-2f;
+  config.replicas[2].debias_weight = 0.5f;
+  config.replicas[2].abs_residual = true;
+  auto cpu = make_cpu_backend();
+  OffGladiusTrainer on_gpu(*cuda_, data, config);
+  OffGladiusTrainer on_cpu(*cpu, data, config);
+  on_gpu.train(5);
+  on_cpu.train(5);
+  for (int r = 0; r < on_gpu.replicas(); ++r) {
+    SCOPED_TRACE("replica " + std::to_string(r) + " after 5 iterations");
+    EXPECT_LE(relative_error(on_gpu.state(r).q_params, on_cpu.state(r).q_params), 1e-5);
+    EXPECT_LE(relative_error(on_gpu.state(r).xi_params, on_cpu.state(r).xi_params), 1e-5);
+  }
+  const TrainingMetrics mg = on_gpu.read_metrics(), mc = on_cpu.read_metrics();
+  for (int r = 0; r < on_gpu.replicas(); ++r) {
+    SCOPED_TRACE("replica " + std::to_string(r));
+    EXPECT_NEAR(mg.descent_loss[r], mc.descent_loss[r], 1e-4 * std::abs(mc.descent_loss[r]) + 1e-6);
+    EXPECT_NEAR(mg.td_term[r], mc.td_term[r], 1e-4 * std::abs(mc.td_term[r]) + 1e-6);
+    EXPECT_NEAR(mg.debias_term[r], mc.debias_term[r], 1e-4 * std::abs(mc.debias_term[r]) + 1e-6);
+    EXPECT_NEAR(mg.negative_rows[r], mc.negative_rows[r], 1e-3);
+    EXPECT_NEAR(mg.max_abs_q[r], mc.max_abs_q[r], 1e-4 * mc.max_abs_q[r]);
+    EXPECT_GT(mg.td_term[r], 0.0);
+  }
+  const std::vector<float> probe = gpu_test::random_floats(64 * 4, rng);
+  const ProbeDiagnostics pg = on_gpu.probe(probe, 64), pc = on_cpu.probe(probe, 64);
+  for (int r = 0; r < on_gpu.replicas(); ++r) {
+    EXPECT_NEAR(pg.q_grad_norm[r], pc.q_grad_norm[r], 1e-3 * pc.q_grad_norm[r]);
+    EXPECT_NEAR(pg.xi_grad_norm[r], pc.xi_grad_norm[r], 1e-3 * pc.xi_grad_norm[r]);
+    EXPECT_EQ(pg.greedy_share[r].size(), 3u);
+  }
+}
+
 TEST_F(CudaBackendTest, RepeatRefusesHostWorkInsideTheBodyAndRecovers) {
   auto counter = upload(*cuda_, std::vector<std::int64_t>{0});
   std::int64_t host = 0;

@@ -42,8 +42,12 @@ struct BellmanResult {
   std::vector<float> grad, metrics;
 };
 
-BellmanResult run_descent(Backend& backend, const BellmanInputs& in, float gamma) {
+// `shapes`: one DescentShape per replica, or empty for the paper's loss (a null shape array).
+BellmanResult run_descent(Backend& backend, const BellmanInputs& in, float gamma,
+                          const std::vector<DescentShape>& shapes = {}) {
   auto lambda = upload(backend, in.lambda);
+  DeviceArray<DescentShape> shape;
+  if (!shapes.empty()) shape = upload(backend, shapes);
   auto q = upload(backend, in.q);
   auto xi = upload(backend, in.xi);
   auto action = upload(backend, in.action);
@@ -57,6 +61,7 @@ BellmanResult run_descent(Backend& backend, const BellmanInputs& in, float gamma
   args.actions = in.actions;
   args.gamma = gamma;
   args.lambda = lambda.data();
+  args.shape = shapes.empty() ? nullptr : shape.data();
   args.q = q.data();
   args.xi = xi.data();
   args.action = action.data();
@@ -166,6 +171,39 @@ TEST_F(CudaStepKernels, SoftBellmanIsDeterministicAndReplicaIndependent) {
   }
 }
 
+// Every stabiliser shape of the descent loss, one per replica, against the CPU; each replica's
+// result is the same bits alone as among the others, and the paper's shape as a null array.
+TEST_F(CudaStepKernels, DescentShapesMatchCpuAndStayPerReplica) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const std::vector<DescentShape> shapes = {{1.0f, 0.0f, 0, 0},
+                                            {0.0f, 0.0f, 0, 0},
+                                            {0.5f, 1.5f, 0, 0},
+                                            {1.0f, 0.0f, 1, 0},
+                                            {0.25f, 0.8f, 1, 0}};
+  const int R = static_cast<int>(shapes.size());
+  for (const int batch : {1024, 77}) {
+    const BellmanInputs in = random_bellman(R, batch, 4, rng);
+    const BellmanResult gpu = run_descent(*cuda_, in, 0.97f, shapes);
+    const BellmanResult cpu = run_descent(*cpu_, in, 0.97f, shapes);
+    EXPECT_LE(relative_error(gpu.grad, cpu.grad), 1e-5) << "descent grad_q, B " << batch;
+    EXPECT_LE(relative_error(gpu.metrics, cpu.metrics), 1e-5) << "descent metrics, B " << batch;
+    for (int r = 0; r < R; ++r) {
+      const std::size_t m = r * kNumMetrics;
+      // The diagnostics are filled in: the TD term grows, the max |Q| is at least what came in.
+      EXPECT_GT(gpu.metrics[m + kTdTermSum], in.metrics[m + kTdTermSum]);
+      EXPECT_GE(gpu.metrics[m + kMaxAbsQ], in.metrics[m + kMaxAbsQ]);
+      const BellmanResult alone = run_descent(*cuda_, replica_of(in, r), 0.97f, {shapes[r]});
+      const std::size_t block = 2 * std::size_t(batch) * in.actions;
+      EXPECT_TRUE(bit_equal(alone.grad, gpu_test::slice(gpu.grad, r * block, block))) << r;
+      EXPECT_TRUE(bit_equal(alone.metrics, gpu_test::slice(gpu.metrics, m, kNumMetrics))) << r;
+    }
+    const BellmanResult null_shape = run_descent(*cuda_, replica_of(in, 0), 0.97f);
+    const BellmanResult paper = run_descent(*cuda_, replica_of(in, 0), 0.97f, {shapes[0]});
+    EXPECT_TRUE(bit_equal(null_shape.grad, paper.grad));
+  }
+}
+
 struct AdamState {
   std::vector<float> params, m, v;
   std::int64_t step;
@@ -226,6 +264,41 @@ TEST_F(CudaStepKernels, AdamMatchesCpu) {
     const AdamState alone =
         run_adam(*cuda_, 1, stride, one, gpu_test::slice(grads, 2 * stride, stride), {sizes[2]});
     EXPECT_TRUE(bit_equal(alone.params, gpu_test::slice(gpu.params, 2 * stride, stride)));
+  }
+}
+
+// Gradient clipping and decoupled weight decay, per replica, against the CPU.
+TEST_F(CudaStepKernels, AdamOptionsMatchCpu) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  for (const std::size_t stride : {std::size_t(17952), std::size_t(1003)}) {
+    const int R = 4;
+    const std::size_t n = R * stride;
+    AdamState start{gpu_test::random_floats(n, rng), gpu_test::random_floats(n, rng, -0.1f, 0.1f),
+                    gpu_test::random_floats(n, rng, 0.0f, 0.01f), 6};
+    const std::vector<float> grads = gpu_test::random_floats(n, rng, -0.5f, 0.5f);
+    std::vector<StepSize> sizes(R);
+    sizes[1].grad_clip = 0.1f;
+    sizes[2].weight_decay = 0.05f;
+    sizes[2].c1 = 1e-2f;
+    sizes[3].grad_clip = 0.2f;
+    sizes[3].weight_decay = 1e-3f;
+    sizes[3].inverse_time = 1;
+    sizes[3].c1 = 10.0f;
+    sizes[3].c2 = 99999.0f;
+    const AdamState gpu = run_adam(*cuda_, R, stride, start, grads, sizes);
+    const AdamState cpu = run_adam(*cpu_, R, stride, start, grads, sizes);
+    EXPECT_LE(relative_error(gpu.params, cpu.params), 1e-5) << "stride " << stride;
+    EXPECT_LE(relative_error(gpu.m, cpu.m), 1e-5) << "stride " << stride;
+    EXPECT_LE(relative_error(gpu.v, cpu.v), 1e-5) << "stride " << stride;
+    // The options change the result (so the comparison above is not of two plain updates).
+    std::vector<StepSize> plain(R);
+    plain[2].c1 = 1e-2f;
+    const AdamState unclipped = run_adam(*cuda_, R, stride, start, grads, plain);
+    EXPECT_FALSE(bit_equal(gpu_test::slice(unclipped.m, stride, stride),
+                           gpu_test::slice(gpu.m, stride, stride)));
+    EXPECT_FALSE(bit_equal(gpu_test::slice(unclipped.params, 2 * stride, stride),
+                           gpu_test::slice(gpu.params, 2 * stride, stride)));
   }
 }
 

@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# The reproduction's sweep (docs/REPRODUCTION.md): on the paper's datasets, grids of Off-GLADIUS
+# settings trained as replicas of one run per grid, several grids side by side on one GPU, every
+# replica's greedy policy evaluated every EVAL_EVERY iterations. Writes OUT/sweep.tgz (every
+# metrics.csv and log) on exit, also after a timeout, and OUT/sweep_summary.md.
+#
+#   bench/stabiliser_sweep.sh GLADIUS_BINARY OUT_DIR [TIME_LIMIT_S=420]
+#
+# Environment: DATA (a folder where bench/paper_runs.sh PHASE=data already wrote <env>/data;
+# default: build the datasets into OUT_DIR first), GRIDS (the grid names below to run,
+# space-separated; default all), EVAL_EVERY (1000), EVAL_EPISODES (5).
+set -uo pipefail
+gladius=$(realpath "$1")
+out=$(realpath -m "$2")
+limit=${3:-420}
+here=$(cd "$(dirname "$0")" && pwd)
+mkdir -p "$out"
+work=/tmp/gladius-sweep
+rm -rf "$work" && mkdir -p "$work"
+archive() {
+  (cd "$work" && tar czf "$out/sweep.tgz" --exclude='*/data' --exclude='*.gppo' . 2>/dev/null)
+}
+trap archive EXIT
+trap 'exit 143' TERM INT
+
+data=${DATA:-}
+if [ -z "$data" ]; then
+  data=$work/data
+  ENVS="Acrobot-v1 LunarLander-v3" PHASE=data bash "$here/paper_runs.sh" "$gladius" "$data" \
+    >"$work/data.log" 2>&1
+  tail -2 "$work/data.log"
+fi
+
+# name env flags: one trainer each, its list flags forming the replica grid.
+grids=(
+  "acro-debias Acrobot-v1 --debias-weight 0,0.5,1 --lr-xi 3e-4,3e-3 --grad-clip 0,1 --seeds 3"
+  "acro-shape Acrobot-v1 --debias-weight 1 --abs-residual 0,1 --huber 0,1 --lr-decay 0,1e-4 --seeds 3"
+  "ll-debias LunarLander-v3 --debias-weight 0,1 --huber 0,1 --lr-decay 0,1e-4 --seeds 3"
+  "ll-xi LunarLander-v3 --debias-weight 1 --xi-steps 20 --lr-xi 3e-3,1e-2 --grad-clip 0,1 --seeds 3"
+)
+# The first call's GPU budget (about 4 PFLOP in 420 s) runs the first three; name ll-xi in
+# GRIDS to run it.
+default_grids="acro-debias acro-shape ll-debias"
+start=$(date +%s)
+for g in "${grids[@]}"; do
+  read -r name env flags <<<"$g"
+  if [[ " ${GRIDS:-$default_grids} " != *" $name "* ]]; then continue; fi
+  # shellcheck disable=SC2086
+  timeout "$limit" "$gladius" train --dataset "$data/$env/data" --env "$env" --backend cuda \
+    --eval-every "${EVAL_EVERY:-1000}" --eval-episodes "${EVAL_EPISODES:-5}" \
+    --log-every "${EVAL_EVERY:-1000}" $flags --out "$work/$name" --force \
+    >"$work/$name.log" 2>&1 &
+done
+wait
+echo "sweep training done in $(($(date +%s) - start)) s"
+cp "$data"/*/collect.log "$work/" 2>/dev/null
+for env in Acrobot-v1 LunarLander-v3; do
+  [ -f "$data/$env/collect.log" ] && cp "$data/$env/collect.log" "$work/$env-collect.log"
+done
+python3 "$here/sweep_summary.py" "$work" | tee "$out/sweep_summary.md"

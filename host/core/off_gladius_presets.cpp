@@ -1,0 +1,66 @@
+#include "gladius/off_gladius_presets.hpp"
+
+#include <stdexcept>
+
+namespace gladius {
+
+OffGladiusPreset parse_off_gladius_preset(std::string_view name) {
+  if (name == "paper") return OffGladiusPreset::kPaper;
+  if (name == "stable") return OffGladiusPreset::kStable;
+  if (name == "authors") return OffGladiusPreset::kAuthors;
+  throw std::invalid_argument("unknown preset '" + std::string(name) +
+                              "': expected paper, stable or authors");
+}
+
+std::string preset_name(OffGladiusPreset preset) {
+  switch (preset) {
+    case OffGladiusPreset::kPaper:
+      return "paper";
+    case OffGladiusPreset::kStable:
+      return "stable";
+    case OffGladiusPreset::kAuthors:
+      return "authors";
+  }
+  return "paper";
+}
+
+void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config) {
+  switch (preset) {
+    case OffGladiusPreset::kPaper:
+      return;
+    case OffGladiusPreset::kStable:
+      // docs/REPRODUCTION.md section 3: the bias correction removed (all three environments
+      // are deterministic given (s, a), so the ideal correction is 0 and a lagging xi only adds
+      // an exploitable negative term), gradient values clipped at 1, and the step size decayed.
+      for (ReplicaConfig& r : config.replicas) {
+        r.debias_weight = 0.0f;
+        r.grad_clip = 1.0f;
+        r.lr_decay = 1e-5f;
+      }
+      return;
+    case OffGladiusPreset::kAuthors:
+      // The authors' public code (gym_tuned.json): gamma 0.95, three hidden layers of 128,
+      // batch 512, one xi step per Q step, lr 3e-4 for both networks decayed as
+      // lr / (1 + 1e-5 t), gradient values clipped at 1, AdamW weight decay 1e-4, the mean
+      // absolute value of the row residual, the bias correction set to 0 and a plain
+      // logsumexp (temperature 1). Not expressible here: their LayerNorm and their shared
+      // trunk with two heads. Iterations stay the environment's.
+      config.gamma = 0.95f;
+      config.hidden = {128, 128, 128};
+      config.batch = 512;
+      config.xi_steps = 1;
+      for (ReplicaConfig& r : config.replicas) {
+        r.lr_q = 3e-4f;
+        r.lr_xi = 3e-4f;
+        r.lambda = 1.0f;
+        r.debias_weight = 0.0f;
+        r.abs_residual = true;
+        r.grad_clip = 1.0f;
+        r.weight_decay = 1e-4f;
+        r.lr_decay = 1e-5f;
+      }
+      return;
+  }
+}
+
+}  // namespace gladius

@@ -1,0 +1,155 @@
+// `gladius train` with the stabiliser flags and presets: list flags join the replica grid, every
+// replica's options and loss diagnostics reach metrics.csv, run.json records them, and misuse is
+// refused with one line naming the flag.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/cpu/cli/cli_runner.hpp"
+
+namespace gladius {
+namespace {
+
+using test::CliResult;
+using test::quoted;
+using test::run_cli;
+using test::ScratchDir;
+using ::testing::HasSubstr;
+
+namespace fs = std::filesystem;
+
+// metrics.csv as one map of column -> value per row.
+std::vector<std::map<std::string, std::string>> read_rows(const fs::path& file) {
+  std::istringstream in(test::read_text(file));
+  auto split = [](const std::string& line) {
+    std::vector<std::string> cells;
+    std::stringstream s(line);
+    std::string cell;
+    while (std::getline(s, cell, ',')) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.emplace_back();
+    return cells;
+  };
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> header = split(line);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> cells = split(line);
+    EXPECT_EQ(cells.size(), header.size()) << line;
+    std::map<std::string, std::string> row;
+    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i) row[header[i]] = cells[i];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+class StabiliserFlags : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scratch_ = std::make_unique<ScratchDir>(
+        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    data_ = dir() / "data";
+    ASSERT_EQ(run("tabular --out " + quoted(data_) + " --episodes 200").exit_code, 0);
+  }
+  CliResult run(const std::string& args) { return run_cli(args, dir()); }
+  const fs::path& dir() const { return scratch_->path(); }
+  std::string train(const fs::path& out) {
+    return "train --dataset " + quoted(data_) + " --out " + quoted(out) +
+           " --iters 20 --log-every 10 --batch 32 --hidden 8 --xi-steps 2 ";
+  }
+
+  std::unique_ptr<ScratchDir> scratch_;
+  fs::path data_;
+};
+
+TEST_F(StabiliserFlags, ListsJoinTheReplicaGridAndReachTheMetrics) {
+  const fs::path out = dir() / "grid";
+  const CliResult r = run(train(out) +
+                          "--debias-weight 0,1 --grad-clip 0,0.5 --abs-residual 1 --huber 0.7 "
+                          "--weight-decay 1e-3 --lr-decay 1e-4 --seeds 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = read_rows(out / "metrics.csv");
+  ASSERT_EQ(rows.size(), 2u * 8u);  // 2 log rows x (2 x 2 x 2 seeds) replicas
+  std::map<std::string, int> combos;
+  for (const auto& row : rows) {
+    combos[row.at("debias_weight") + "/" + row.at("grad_clip")] += 1;
+    EXPECT_EQ(row.at("abs_residual"), "1");
+    EXPECT_EQ(row.at("huber"), "0.7");
+    EXPECT_EQ(row.at("weight_decay"), "0.001");
+    EXPECT_EQ(row.at("lr_decay"), "0.0001");
+    for (const char* column : {"td_term", "debias_term", "negative_rows", "max_abs_q",
+                               "q_grad_norm", "xi_grad_norm", "greedy_a0"}) {
+      ASSERT_FALSE(row.at(column).empty()) << column;
+      EXPECT_GE(std::stod(row.at(column)), 0.0) << column;
+    }
+    EXPECT_GT(std::stod(row.at("q_grad_norm")), 0.0);
+    EXPECT_GT(std::stod(row.at("max_abs_q")), 0.0);
+    // The greedy shares of the probe states sum to 1.
+    double shares = 0;
+    for (const auto& [key, value] : row)
+      if (key.rfind("greedy_a", 0) == 0) shares += std::stod(value);
+    EXPECT_NEAR(shares, 1.0, 1e-5);  // each share printed to 6 digits
+  }
+  EXPECT_EQ(combos.size(), 4u);
+  for (const auto& [combo, count] : combos) EXPECT_EQ(count, 4) << combo;
+
+  const auto record = nlohmann::json::parse(test::read_text(out / "run.json"));
+  EXPECT_EQ(record.at("preset"), "paper");
+  const auto& replicas = record.at("config").at("replicas");
+  ASSERT_EQ(replicas.size(), 8u);
+  EXPECT_EQ(replicas[0].at("debias_weight"), 0.0);
+  EXPECT_EQ(replicas[0].at("abs_residual"), true);
+}
+
+TEST_F(StabiliserFlags, PresetsApplyAndFlagsOverrideThem) {
+  const fs::path out = dir() / "stable";
+  const CliResult r = run(train(out) + "--preset stable --grad-clip 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("stable preset"));
+  const auto record = nlohmann::json::parse(test::read_text(out / "run.json"));
+  EXPECT_EQ(record.at("preset"), "stable");
+  const auto& replica = record.at("config").at("replicas").at(0);
+  EXPECT_EQ(replica.at("debias_weight"), 0.0);
+  EXPECT_EQ(replica.at("grad_clip"), 2.0);
+
+  const fs::path authors = dir() / "authors";
+  const CliResult a = run(train(authors) + "--preset authors");
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const auto config = nlohmann::json::parse(test::read_text(authors / "run.json")).at("config");
+  EXPECT_NEAR(config.at("gamma").get<double>(), 0.95, 1e-6);
+  EXPECT_EQ(config.at("replicas").at(0).at("abs_residual"), true);
+}
+
+TEST_F(StabiliserFlags, MisuseIsRefusedNamingTheFlag) {
+  struct Case {
+    std::string flags, needle;
+  };
+  const std::vector<Case> cases = {
+      {"--debias-weight 1.5", "debias_weight"},
+      {"--debias-weight -1", "--debias-weight"},
+      {"--abs-residual 2", "--abs-residual"},
+      {"--grad-clip x", "--grad-clip"},
+      {"--lr-decay 1e-5 --schedule inverse_time", "lr_decay"},
+      {"--algo cql --debias-weight 0", "--algo off-gladius"},
+      {"--algo optidice --preset stable", "--algo off-gladius"},
+      {"--preset fast", "--preset"},
+  };
+  int i = 0;
+  for (const Case& c : cases) {
+    const fs::path out = dir() / ("bad" + std::to_string(i++));
+    const CliResult r = run(train(out) + c.flags);
+    EXPECT_NE(r.exit_code, 0) << c.flags;
+    EXPECT_EQ(r.err_lines(), 1) << c.flags << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr(c.needle)) << c.flags;
+    EXPECT_FALSE(fs::exists(out / "metrics.csv")) << c.flags;
+  }
+}
+
+}  // namespace
+}  // namespace gladius
