@@ -6,6 +6,7 @@
 #
 #   bench/device_build.sh [extra cmake args...]      (from the repository root)
 #
+# JOBS (default 1) sets the build's parallelism; CPU_TESTS=0 builds no CPU test binaries.
 # Links with --as-needed so that libraries nothing calls (e.g. cuBLAS, ~700 MB with cublasLt)
 # do not become dependencies. Binaries plus libraries stay small (well under 64 MiB) so that
 # they copy quickly to the GPU machine.
@@ -20,8 +21,9 @@ cmake -S . -B "$build" -DGLADIUS_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 -DGLADIUS
   "$@"
 cmake --build "$build" -j"$jobs" --target gladius_lib gladius_cli gladius_gpu_tests \
   gladius_gpu_bench
-# CPU test binaries too, when their sources build (they are not required for the GPU run).
-for t in $(cmake --build "$build" --target help | sed -n 's/^\.\.\. \(gladius_[a-z_]*_tests\)$/\1/p'); do
+# CPU test binaries too, when their sources build (they are not required for the GPU run;
+# CPU_TESTS=0 skips them).
+[ "${CPU_TESTS:-1}" = 0 ] || for t in $(cmake --build "$build" --target help | sed -n 's/^\.\.\. \(gladius_[a-z_]*_tests\)$/\1/p'); do
   [ "$t" = gladius_gpu_tests ] && continue
   cmake --build "$build" -j"$jobs" --target "$t" || echo "note: $t did not build; skipped"
 done

@@ -6,13 +6,14 @@
 #
 #   bench/stabiliser_sweep.sh GLADIUS_BINARY OUT_DIR [TIME_LIMIT_S=420]
 #
+# TIME_LIMIT_S bounds the whole script, the datasets included: the grids train until then.
 # Environment: DATA (a folder where bench/paper_runs.sh PHASE=data already wrote <env>/data;
 # default: build the datasets into OUT_DIR first), GRIDS (the grid names below to run,
-# space-separated; default all), EVAL_EVERY (1000), EVAL_EPISODES (5).
+# space-separated; default the first three), EVAL_EVERY (1000), EVAL_EPISODES (5), BACKEND (cuda).
 set -uo pipefail
 gladius=$(realpath "$1")
 out=$(realpath -m "$2")
-limit=${3:-420}
+deadline=$(($(date +%s) + ${3:-420}))
 here=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$out"
 work=/tmp/gladius-sweep
@@ -42,11 +43,13 @@ grids=(
 # GRIDS to run it.
 default_grids="acro-debias acro-shape ll-debias"
 start=$(date +%s)
+limit=$((deadline - start))
+echo "training the grids for at most $limit s"
 for g in "${grids[@]}"; do
   read -r name env flags <<<"$g"
   if [[ " ${GRIDS:-$default_grids} " != *" $name "* ]]; then continue; fi
   # shellcheck disable=SC2086
-  timeout "$limit" "$gladius" train --dataset "$data/$env/data" --env "$env" --backend cuda \
+  timeout "$limit" "$gladius" train --dataset "$data/$env/data" --env "$env" --backend "${BACKEND:-cuda}" \
     --eval-every "${EVAL_EVERY:-1000}" --eval-episodes "${EVAL_EPISODES:-5}" \
     --log-every "${EVAL_EVERY:-1000}" $flags --out "$work/$name" --force \
     >"$work/$name.log" 2>&1 &

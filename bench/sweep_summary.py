@@ -44,6 +44,8 @@ def summarise(root, name, last):
     for r in rows:
         key = tuple((k, r.get(k, "")) for k in SETTING)
         groups.setdefault(key, {}).setdefault(r["seed"], []).append(r)
+    # Only the settings that vary within this run name its groups.
+    varying = {k for k in SETTING if len({dict(key)[k] for key in groups}) > 1}
     out = []
     for key, seeds in groups.items():
         finals, mean_q, max_q, td, debias, neg, its = [], [], [], [], [], [], []
@@ -59,7 +61,7 @@ def summarise(root, name, last):
                 if end.get(col, "") != "":
                     lst.append(float(end[col]))
         out.append({
-            "setting": ", ".join(f"{k}={v}" for k, v in key if v != ""),
+            "setting": ", ".join(f"{k}={v}" for k, v in key if k in varying) or "(one setting)",
             "finals": finals,
             "mean": statistics.fmean(finals) if finals else float("nan"),
             "std": statistics.pstdev(finals) if len(finals) > 1 else 0.0,
