@@ -78,8 +78,8 @@ fs::path current_executable() {
   std::error_code ec;
   const fs::path self = fs::read_symlink("/proc/self/exe", ec);
   if (ec) {
-    throw std::runtime_error("cannot find the gladius executable itself (/proc/self/exe: " +
-                             ec.message() + ")");
+    throw std::runtime_error(
+        "cannot find the gladius executable itself (/proc/self/exe: " + ec.message() + ")");
   }
   return self;
 }
@@ -108,8 +108,7 @@ ChildProcess::ChildProcess(const std::string& program, const std::vector<std::st
   std::vector<std::string> env_strings = child_environment(environment);
   std::vector<char*> argv = pointers(argv_strings);
   std::vector<char*> envp = pointers(env_strings);
-  const int rc =
-      posix_spawnp(&pid_, program.c_str(), &actions, nullptr, argv.data(), envp.data());
+  const int rc = posix_spawnp(&pid_, program.c_str(), &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) {
     pid_ = -1;

@@ -72,8 +72,8 @@ PlotOutcome render_curves(const fs::path& dir) {
                          "; see " + log.string()};
     }
   }
-  return {true, "wrote " + (dir / "curves.png").string() + " and " +
-                    (dir / "curves.svg").string() + " (matplotlib, " + *python + ")"};
+  return {true, "wrote " + (dir / "curves.png").string() + " and " + (dir / "curves.svg").string() +
+                    " (matplotlib, " + *python + ")"};
 }
 
 }  // namespace gladius::cli

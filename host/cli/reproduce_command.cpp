@@ -117,10 +117,11 @@ void prepare_out_dir(const fs::path& out, bool force) {
                                   "--force to replace it");
     }
     if (!fs::exists(out / kMarker)) {
-      throw std::invalid_argument("--force replaces only a folder that gladius reproduce wrote (it "
-                                  "holds " +
-                                  std::string(kMarker) + "), and " + out.string() +
-                                  " has none; remove it yourself or choose another folder");
+      throw std::invalid_argument(
+          "--force replaces only a folder that gladius reproduce wrote (it "
+          "holds " +
+          std::string(kMarker) + "), and " + out.string() +
+          " has none; remove it yourself or choose another folder");
     }
     fs::remove_all(out);
   }
@@ -149,10 +150,8 @@ std::string describe_settings(const ReproduceSettings& s, const ReproduceScale& 
     << ") + " << scale.random_transitions << " uniform-random transitions, data seed "
     << s.data_seed << "; " << s.seeds << " seeds per run as replicas, evaluated every "
     << scale.eval_every << " iterations over " << scale.eval_episodes
-    << " greedy episodes; backend " << s.backend << ".";
-  if (!train_takes_preset()) {
-    d << " This gladius train has no --preset: every Off-GLADIUS entry ran the paper's settings.";
-  }
+    << " greedy episodes; backend " << s.backend
+    << ". paper, stable and authors are Off-GLADIUS (gladius train --preset NAME).";
   return d.str();
 }
 
@@ -161,9 +160,9 @@ nlohmann::json plan_record(const ReproduceSettings& s, const ReproducePlan& plan
   for (const Task& t : plan.tasks) {
     tasks.push_back({{"name", t.name}, {"args", t.args}, {"log", t.log.string()}});
   }
-  return {{"envs", s.envs},       {"algos", s.algos},         {"seeds", s.seeds},
-          {"backend", s.backend}, {"behavior", s.behavior},   {"data_seed", s.data_seed},
-          {"quick", s.quick},     {"jobs", jobs},             {"tasks", tasks}};
+  return {{"envs", s.envs},       {"algos", s.algos},       {"seeds", s.seeds},
+          {"backend", s.backend}, {"behavior", s.behavior}, {"data_seed", s.data_seed},
+          {"quick", s.quick},     {"jobs", jobs},           {"tasks", tasks}};
 }
 
 // Renders the curves; a missing matplotlib fails the command only under --require-plots.
@@ -193,7 +192,8 @@ void write_results(const ReproduceSettings& s, const ReproducePlan& plan,
   write_file_atomically(out / "curves.csv", format_curves_csv(curves));
   write_file_atomically(out / "results.csv", format_results_csv(summaries));
   write_file_atomically(out / "results.md", markdown);
-  std::cout << "\n" << markdown << "\nwrote " << (out / "results.csv").string() << ", "
+  std::cout << "\n"
+            << markdown << "\nwrote " << (out / "results.csv").string() << ", "
             << (out / "results.md").string() << " and " << (out / "curves.csv").string() << "\n";
 }
 
@@ -219,14 +219,9 @@ void run_reproduce(const ReproduceOptions& o) {
   prepare_out_dir(out, o.force);
   for (const std::string& env : settings.envs) fs::create_directories(out / env);
   write_file_atomically(out / kMarker, plan_record(settings, plan, jobs).dump(2) + "\n");
-  if (!train_takes_preset()) {
-    std::cout << "note: gladius train has no --preset yet, so every Off-GLADIUS entry of --algos "
-                 "runs the paper's settings\n";
-  }
-  std::cout << "reproducing Figure 1 in " << out.string() << ": " << plan.tasks.size()
-            << " runs (" << plan.tasks.size() - plan.runs.size() << " for the data, "
-            << plan.runs.size() << " training), up to " << jobs << " at once, training on "
-            << settings.backend << "\n"
+  std::cout << "reproducing Figure 1 in " << out.string() << ": " << plan.tasks.size() << " runs ("
+            << plan.tasks.size() - plan.runs.size() << " for the data, " << plan.runs.size()
+            << " training), up to " << jobs << " at once, training on " << settings.backend << "\n"
             << std::flush;
   ProgressPrinter progress(std::cout, kStatusEverySeconds);
   const std::vector<double> seconds =

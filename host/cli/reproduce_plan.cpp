@@ -25,8 +25,6 @@ std::vector<std::string> sizes_args(std::int64_t behavior, std::int64_t random) 
 
 }  // namespace
 
-bool train_takes_preset() { return false; }
-
 const std::vector<ReproduceEnv>& reproduce_envs() {
   static const std::vector<ReproduceEnv> envs = {
       {"CartPole-v1", 475.0}, {"Acrobot-v1", -100.0}, {"LunarLander-v3", 200.0}};
@@ -57,8 +55,8 @@ std::vector<std::string> parse_name_list(const std::string& text,
   std::istringstream in(text);
   for (std::string name; std::getline(in, name, ',');) {
     if (name.empty()) {
-      throw std::invalid_argument(flag + " has an empty entry in '" + text + "'; valid: " +
-                                  join(valid));
+      throw std::invalid_argument(flag + " has an empty entry in '" + text +
+                                  "'; valid: " + join(valid));
     }
     if (std::find(valid.begin(), valid.end(), name) == valid.end()) {
       throw std::invalid_argument(flag + ": unknown '" + name + "'; valid: " + join(valid));
@@ -108,13 +106,13 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
       plan.tasks.push_back(std::move(ppo));
       behavior = "ppo:" + policy.string();
     }
-    Task collect{env + "/collect",
-                 {"collect", "--env", env, "--behavior", behavior, "--out", data.string(),
-                  "--seed", seed},
-                 dir / "collect.log",
-                 collect_after,
-                 {},
-                 0};
+    Task collect{
+        env + "/collect",
+        {"collect", "--env", env, "--behavior", behavior, "--out", data.string(), "--seed", seed},
+        dir / "collect.log",
+        collect_after,
+        {},
+        0};
     const auto sizes = sizes_args(scale.behavior_transitions, scale.random_transitions);
     collect.args.insert(collect.args.end(), sizes.begin(), sizes.end());
     plan.tasks.push_back(std::move(collect));
@@ -135,24 +133,25 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
                                      [&](const ReproduceAlgo& a) { return a.name == name; });
       if (algo == reproduce_algos().end()) throw std::invalid_argument("unknown algorithm " + name);
       const fs::path run_dir = out / env / name;
-      Task train{env + "/" + name,
-                 {"train", "--algo", algo->train_algo, "--dataset", plan.datasets[e].string(),
-                  "--env", env, "--backend", s.backend, "--seeds", std::to_string(s.seeds),
-                  "--eval-every", std::to_string(scale.eval_every), "--eval-episodes",
-                  std::to_string(scale.eval_episodes), "--log-every",
-                  std::to_string(scale.eval_every), "--out", run_dir.string()},
-                 out / env / (name + ".log"),
-                 {collect_task},
-                 run_dir / "metrics.csv",
-                 scale.iterations > 0 ? scale.iterations
-                                      : algo_common_defaults(algo->train_algo, env).iterations};
-      if (train_takes_preset() && !algo->preset.empty()) {
+      Task train{
+          env + "/" + name,
+          {"train", "--algo", algo->train_algo, "--dataset", plan.datasets[e].string(), "--env",
+           env, "--backend", s.backend, "--seeds", std::to_string(s.seeds), "--eval-every",
+           std::to_string(scale.eval_every), "--eval-episodes", std::to_string(scale.eval_episodes),
+           "--log-every", std::to_string(scale.eval_every), "--out", run_dir.string()},
+          out / env / (name + ".log"),
+          {collect_task},
+          run_dir / "metrics.csv",
+          scale.iterations > 0 ? scale.iterations
+                               : algo_common_defaults(algo->train_algo, env).iterations};
+      if (!algo->preset.empty()) {
         train.args.insert(train.args.end(), {"--preset", algo->preset});
       }
       if (scale.iterations > 0) {
         train.args.insert(train.args.end(), {"--iters", std::to_string(scale.iterations)});
       }
-      if (scale.batch > 0) train.args.insert(train.args.end(), {"--batch", std::to_string(scale.batch)});
+      if (scale.batch > 0)
+        train.args.insert(train.args.end(), {"--batch", std::to_string(scale.batch)});
       plan.runs.push_back({plan.tasks.size(), env, name, run_dir});
       plan.tasks.push_back(std::move(train));
     }

@@ -30,9 +30,6 @@ struct ReproduceAlgo {
 };
 // paper, stable, authors, cql, optidice, in that order.
 const std::vector<ReproduceAlgo>& reproduce_algos();
-// Whether `gladius train` takes --preset. While it does not, the Off-GLADIUS entries all run
-// without the flag, which is the paper preset.
-bool train_takes_preset();
 
 // "a,b" -> {"a", "b"}, each one of `valid`; throws std::invalid_argument naming `flag`, the
 // offending entry and the valid ones for an unknown, empty or repeated entry.

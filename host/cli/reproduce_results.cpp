@@ -78,15 +78,14 @@ std::vector<CurvePoint> read_curve_points(const fs::path& metrics_csv) {
     if (line.empty()) continue;
     const std::vector<std::string> f = split_fields(line);
     if (f.size() != header.size()) {
-      throw std::runtime_error(metrics_csv.string() + " line " + std::to_string(line_no) +
-                               ": " + std::to_string(f.size()) + " fields, the header has " +
+      throw std::runtime_error(metrics_csv.string() + " line " + std::to_string(line_no) + ": " +
+                               std::to_string(f.size()) + " fields, the header has " +
                                std::to_string(header.size()));
     }
     if (f[eval_col].empty()) continue;  // a log row without an evaluation
-    points.push_back(
-        {parse_number<std::uint64_t>(f[seed_col], metrics_csv, line_no, "seed"),
-         parse_number<std::int64_t>(f[it_col], metrics_csv, line_no, "iteration"),
-         parse_number<double>(f[eval_col], metrics_csv, line_no, "eval_return")});
+    points.push_back({parse_number<std::uint64_t>(f[seed_col], metrics_csv, line_no, "seed"),
+                      parse_number<std::int64_t>(f[it_col], metrics_csv, line_no, "iteration"),
+                      parse_number<double>(f[eval_col], metrics_csv, line_no, "eval_return")});
   }
   return points;
 }
@@ -188,9 +187,9 @@ std::string format_results_markdown(const std::vector<RunSummary>& summaries,
   for (const RunSummary& r : summaries) {
     s << "| " << r.env << " | " << r.algo << " | "
       << (r.final_mean >= r.solved_threshold ? "**" : "") << md_number(r.final_mean, 1) << " ± "
-      << fixed(r.final_std, 1) << (r.final_mean >= r.solved_threshold ? "**" : "") << " (n="
-      << r.seeds << ") | " << md_number(r.best_mean, 1) << " (iteration " << r.best_iteration
-      << ") | " << md_number(r.dataset_mean_return, 1) << " | "
+      << fixed(r.final_std, 1) << (r.final_mean >= r.solved_threshold ? "**" : "")
+      << " (n=" << r.seeds << ") | " << md_number(r.best_mean, 1) << " (iteration "
+      << r.best_iteration << ") | " << md_number(r.dataset_mean_return, 1) << " | "
       << md_number(r.solved_threshold, 0) << " | " << r.iterations << " | "
       << format_duration(r.wall_seconds) << " |\n";
   }

@@ -18,7 +18,9 @@ namespace fs = std::filesystem;
 
 volatile std::sig_atomic_t g_stop_signal = 0;
 
-void record_stop_signal(int signal) { g_stop_signal = signal; }
+void record_stop_signal(int signal) {
+  g_stop_signal = signal;
+}
 
 // Catches SIGINT and SIGTERM while the tasks run, so that the children are stopped rather than
 // left running without their parent; the previous handlers come back afterwards.
@@ -92,7 +94,8 @@ std::vector<double> run_tasks(const std::string& program, const std::vector<Task
       const bool ready = std::all_of(tasks[i].after.begin(), tasks[i].after.end(),
                                      [&](std::size_t d) { return state[d] == State::kDone; });
       if (!ready) continue;
-      children[i] = std::make_unique<ChildProcess>(program, tasks[i].args, tasks[i].log, environment);
+      children[i] =
+          std::make_unique<ChildProcess>(program, tasks[i].args, tasks[i].log, environment);
       start[i] = Clock::now();
       state[i] = State::kRunning;
       ++running;

@@ -12,9 +12,9 @@
 namespace gladius::cli {
 
 struct Task {
-  std::string name;               // "CartPole-v1/paper": how messages and the status line name it
-  std::vector<std::string> args;  // the subcommand and its options (argv[1..])
-  std::filesystem::path log;      // the child's stdout and stderr
+  std::string name;                // "CartPole-v1/paper": how messages and the status line name it
+  std::vector<std::string> args;   // the subcommand and its options (argv[1..])
+  std::filesystem::path log;       // the child's stdout and stderr
   std::vector<std::size_t> after;  // indices of the tasks that must succeed first
   // Where its progress can be read while it runs: a training run's metrics.csv and its total
   // iterations (metrics empty for a task without one).
