@@ -117,11 +117,10 @@ void prepare_out_dir(const fs::path& out, bool force) {
                                   "--force to replace it");
     }
     if (!fs::exists(out / kMarker)) {
-      throw std::invalid_argument(
-          "--force replaces only a folder that gladius reproduce wrote (it "
-          "holds " +
-          std::string(kMarker) + "), and " + out.string() +
-          " has none; remove it yourself or choose another folder");
+      throw std::invalid_argument(std::string("--force replaces only a folder that gladius "
+                                              "reproduce wrote (it holds ") +
+                                  kMarker + "), and " + out.string() +
+                                  " has none; remove it yourself or choose another folder");
     }
     fs::remove_all(out);
   }

@@ -18,11 +18,6 @@ std::string join(const std::vector<std::string>& names) {
   return text;
 }
 
-std::vector<std::string> sizes_args(std::int64_t behavior, std::int64_t random) {
-  return {"--transitions", std::to_string(behavior), "--random-transitions",
-          std::to_string(random)};
-}
-
 }  // namespace
 
 const std::vector<ReproduceEnv>& reproduce_envs() {
@@ -86,6 +81,7 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
   const ReproduceScale scale = reproduce_scale(s.quick);
   const std::string seed = std::to_string(s.data_seed);
   ReproducePlan plan;
+  std::vector<std::size_t> collect_tasks;  // per environment
   for (const std::string& env : s.envs) {
     const fs::path dir = out / env;
     const fs::path data = dir / "data";
@@ -113,8 +109,10 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
         collect_after,
         {},
         0};
-    const auto sizes = sizes_args(scale.behavior_transitions, scale.random_transitions);
-    collect.args.insert(collect.args.end(), sizes.begin(), sizes.end());
+    collect.args.insert(collect.args.end(),
+                        {"--transitions", std::to_string(scale.behavior_transitions),
+                         "--random-transitions", std::to_string(scale.random_transitions)});
+    collect_tasks.push_back(plan.tasks.size());
     plan.tasks.push_back(std::move(collect));
     plan.datasets.push_back(data);
   }
@@ -122,12 +120,6 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
   // training takes a job slot.
   for (std::size_t e = 0; e < s.envs.size(); ++e) {
     const std::string& env = s.envs[e];
-    const std::size_t collect_task = [&] {
-      for (std::size_t t = 0; t < plan.tasks.size(); ++t) {
-        if (plan.tasks[t].name == env + "/collect") return t;
-      }
-      throw std::logic_error("no collect task for " + env);
-    }();
     for (const std::string& name : s.algos) {
       const auto algo = std::find_if(reproduce_algos().begin(), reproduce_algos().end(),
                                      [&](const ReproduceAlgo& a) { return a.name == name; });
@@ -140,7 +132,7 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
            std::to_string(scale.eval_every), "--eval-episodes", std::to_string(scale.eval_episodes),
            "--log-every", std::to_string(scale.eval_every), "--out", run_dir.string()},
           out / env / (name + ".log"),
-          {collect_task},
+          {collect_tasks[e]},
           run_dir / "metrics.csv",
           scale.iterations > 0 ? scale.iterations
                                : algo_common_defaults(algo->train_algo, env).iterations};
@@ -150,8 +142,9 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
       if (scale.iterations > 0) {
         train.args.insert(train.args.end(), {"--iters", std::to_string(scale.iterations)});
       }
-      if (scale.batch > 0)
+      if (scale.batch > 0) {
         train.args.insert(train.args.end(), {"--batch", std::to_string(scale.batch)});
+      }
       plan.runs.push_back({plan.tasks.size(), env, name, run_dir});
       plan.tasks.push_back(std::move(train));
     }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -234,6 +235,71 @@ TEST(Reproduce, RefusesAnExistingFolderWithoutForceAndForceOnAForeignOne) {
   expect_refusal(r, "has none; remove it yourself");
   EXPECT_EQ(read_text(out / "notes.txt"), "keep me\n");
   EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator{}), 1);
+}
+
+// Sets an environment variable for the children of a test, and unsets it afterwards.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    ::setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() { ::unsetenv(name_); }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+};
+
+// One small run: a heuristic behaviour (no PPO), one algorithm, --data-seed reaching collect,
+// --force replacing what an earlier reproduce left, and no Python with matplotlib: every output
+// but the plots, a warning saying how to get them, and exit 0 unless --require-plots.
+TEST(Reproduce, ForceReplacesAnEarlierRunAndDataSeedReachesCollect) {
+  ScratchDir scratch("reproduce-force");
+  const fs::path out = scratch.path() / "out";
+  fs::create_directories(out / "CartPole-v1");
+  std::ofstream(out / "reproduce.json") << "{}\n";
+  std::ofstream(out / "CartPole-v1" / "stale.txt") << "from an earlier run\n";
+  const std::string no_python = (scratch.path() / "no-such-python3").string();
+  CliResult r;
+  {
+    const ScopedEnv python("GLADIUS_PYTHON", no_python);
+    r = run_cli(
+        "reproduce --quick --force --envs CartPole-v1 --algos cql "
+        "--behavior heuristic:0.3 --data-seed 7 --seeds 1 --out " +
+            quoted(out),
+        scratch.path());
+  }
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.err.find("no Python with matplotlib (" + no_python + ": not found)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("apt-get install python3-matplotlib"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out / "curves.png"));
+  for (const char* name : {"results.csv", "results.md", "curves.csv", "plot_curves.py"}) {
+    EXPECT_TRUE(fs::exists(out / name)) << name;
+  }
+  EXPECT_FALSE(fs::exists(out / "CartPole-v1" / "stale.txt"));
+  EXPECT_FALSE(fs::exists(out / "CartPole-v1" / "ppo.log")) << "a heuristic behaviour needs no PPO";
+  const nlohmann::json collection =
+      nlohmann::json::parse(read_text(out / "CartPole-v1" / "data" / "collection.json"));
+  EXPECT_EQ(collection["seed"], 7);
+  EXPECT_EQ(collection["transitions"], 20000);
+  EXPECT_EQ(collection["parts"][0]["policy"], "heuristic:0.3");
+  const Table results = read_table(out / "results.csv");
+  ASSERT_EQ(results.rows.size(), 1u);
+  EXPECT_EQ(results.rows[0].at("algo"), "cql");
+  EXPECT_EQ(results.rows[0].at("seeds"), "1");
+
+  {
+    const ScopedEnv python("GLADIUS_PYTHON", no_python);
+    expect_refusal(run_cli("reproduce --require-plots --plot-only " + quoted(out), scratch.path()),
+                   "apt-get install python3-matplotlib");
+  }
+  const CliResult plotted =
+      run_cli("reproduce --require-plots --plot-only " + quoted(out), scratch.path());
+  ASSERT_EQ(plotted.exit_code, 0) << plotted.err;
+  expect_png(out / "curves.png");
 }
 
 TEST(Reproduce, PlotOnlyNeedsAFinishedFolder) {
