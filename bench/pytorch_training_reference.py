@@ -35,10 +35,14 @@ dataset's metadata, or --env. Seeds are FIRST .. FIRST + N - 1, as gladius's --s
 The CSV has one row per seed every --log-every iterations: iteration, seed, descent_loss,
 ascent_loss, mean_q (batch mean of Q(s)[a] on the descent batch), td_term (mean rho(delta)),
 debias_term (mean gamma^2 rho(e)), xi_rms (sqrt of mean e^2 on the descent batch), max_abs_q
-(largest |Q(s, b)| on any descent batch of the interval), elapsed_s and eval_return. Like
+(largest |Q(s, b)| on any descent batch of the interval), negative_rows (share of descent rows
+whose rho(delta) - beta gamma^2 rho(e) is negative, before any absolute value), elapsed_s and
+eval_return. Like
 gladius's metrics, the losses and means are averages over the iterations of the interval.
-Evaluation (greedy argmax Q, episode i from reset(seed=i)) needs gymnasium; without it training
-goes on and eval_return stays empty.
+With --eval-every N, every N iterations each seed's greedy policy (argmax Q) plays
+--eval-episodes episodes in gymnasium.make(env), episode i from reset(seed=i), and eval_return is
+their mean return; this needs gymnasium: without it training goes on and eval_return stays
+empty.
 
 Compare with gladius:
     gladius train --dataset DIR --seeds 10 --out gl
@@ -47,6 +51,7 @@ Compare with gladius:
 """
 import argparse
 import csv
+import itertools
 import json
 import math
 import sys
@@ -66,7 +71,7 @@ PAPER_DEFAULTS = {
 GENERIC_DEFAULTS = (20000, 5, 3e-4, 3e-3, 1.0)
 ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8
 CSV_COLUMNS = ["iteration", "seed", "descent_loss", "ascent_loss", "mean_q", "td_term",
-               "debias_term", "xi_rms", "max_abs_q", "elapsed_s", "eval_return"]
+               "debias_term", "xi_rms", "max_abs_q", "negative_rows", "elapsed_s", "eval_return"]
 
 
 def fail(message):
@@ -157,7 +162,7 @@ def load_minari(path):
         fail(f"{hdf5_path}: cannot be opened as HDF5 ({e})")
     with f:
         env_id, num_actions = read_metadata(hdf5_path, dict(f.attrs))
-        names = sorted((k for k in f.keys() if k.startswith("episode_")),
+        names = sorted((k for k in f if k.startswith("episode_")),
                        key=lambda k: int(k[len("episode_"):]))
         if not names:
             fail(f"{hdf5_path}: holds no episode_<i> groups; there is nothing to train on")
@@ -211,7 +216,7 @@ def init_stacked_mlp(seeds, sizes, gain, stream, dtype, device):
     params = [[] for _ in range(2 * (len(sizes) - 1))]
     for seed in seeds:
         g = torch.Generator().manual_seed(int(seed) * 3 + stream)
-        for layer, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+        for layer, (fan_in, fan_out) in enumerate(itertools.pairwise(sizes)):
             w = torch.empty(fan_out, fan_in, dtype=torch.float64)  # nn.Linear's (out, in)
             torch.nn.init.orthogonal_(w, gain=gain, generator=g)
             params[2 * layer].append(w.t())
@@ -273,15 +278,17 @@ def descent_rows(hp, q_s, q_next, xi_s, a, r, m):
     td = rho(delta, hp.huber)
     debias = hp.gamma**2 * rho(e, hp.huber)
     row = td - hp.debias_weight * debias
+    negative = row < 0  # before any absolute value
     if hp.abs_residual:
         row = row.abs()
-    return row, td, debias, e
+    return row, td, debias, e, negative
 
 
 class Metrics:
     """Per-seed sums over a logging interval, kept on the device until read."""
 
-    NAMES = ("descent_loss", "ascent_loss", "mean_q", "td_term", "debias_term", "e2")
+    NAMES = ("descent_loss", "ascent_loss", "mean_q", "td_term", "debias_term", "e2",
+             "negative_rows")
 
     def __init__(self, seeds, device):
         self.sums = {k: torch.zeros(seeds, dtype=torch.float64, device=device)
@@ -306,10 +313,12 @@ class OffGladiusSeeds:
     def __init__(self, data, seeds, hp, device, dtype=torch.float32):
         self.hp, self.seeds, self.device, self.dtype = hp, list(seeds), device, dtype
         S = len(self.seeds)
-        as_t = lambda x, t: torch.as_tensor(x, dtype=t, device=device)  # noqa: E731
-        self.obs, self.next_obs = as_t(data.obs, dtype), as_t(data.next_obs, dtype)
-        self.actions = as_t(data.actions, torch.int64)
-        self.rewards, self.masks = as_t(data.rewards, dtype), as_t(data.masks, dtype)
+        def on_device(x, t=dtype):
+            return torch.as_tensor(x, dtype=t, device=device)
+
+        self.obs, self.next_obs = on_device(data.obs), on_device(data.next_obs)
+        self.actions = on_device(data.actions, torch.int64)
+        self.rewards, self.masks = on_device(data.rewards), on_device(data.masks)
         self.n = len(data)
         sizes = [data.obs_dim] + list(hp.hidden) + [data.num_actions]
         self.q = init_stacked_mlp(self.seeds, sizes, 2**0.5, 0, dtype, device)
@@ -364,11 +373,11 @@ class OffGladiusSeeds:
         q_s, q_next = q_all[:, :B], q_all[:, B:]
         with torch.no_grad():
             xi_s = mlp_forward(self.xi, s)
-        row, td, debias, e = descent_rows(self.hp, q_s, q_next, xi_s, a, r, m)
-        return row.mean(dim=1), (pick(q_s, a), q_s, td, debias, e)
+        row, td, debias, e, negative = descent_rows(self.hp, q_s, q_next, xi_s, a, r, m)
+        return row.mean(dim=1), (pick(q_s, a), q_s, td, debias, e, negative)
 
     def descent_step(self, idx, lr):
-        per_seed, (q_sa, q_s, td, debias, e) = self.descent_loss(idx)
+        per_seed, (q_sa, q_s, td, debias, e, negative) = self.descent_loss(idx)
         self.step(self.opt_q, self.q, per_seed.sum(), lr)
         sums = self.metrics.sums
         with torch.no_grad():
@@ -377,6 +386,7 @@ class OffGladiusSeeds:
             sums["td_term"] += td.mean(dim=1)
             sums["debias_term"] += debias.mean(dim=1)
             sums["e2"] += (e * e).mean(dim=1)
+            sums["negative_rows"] += negative.double().mean(dim=1)
             torch.maximum(self.metrics.max_abs_q, q_s.abs().amax(dim=(1, 2)).double(),
                            out=self.metrics.max_abs_q)
         self.metrics.descents += 1
@@ -401,7 +411,7 @@ class OffGladiusSeeds:
 # Evaluation
 
 
-def make_evaluator(env_id, seeds):
+def make_evaluator(env_id, seeds, data):
     """A function trainer -> per-seed mean greedy return, or None (said why) if unavailable."""
     try:
         import gymnasium
@@ -415,10 +425,15 @@ def make_evaluator(env_id, seeds):
         return None
     try:
         envs = [gymnasium.make(env_id) for _ in range(seeds)]
-    except Exception as e:  # e.g. Box2D missing for LunarLander
+    except (gymnasium.error.Error, ImportError) as e:  # e.g. Box2D missing for LunarLander
         print(f"note: gymnasium.make({env_id!r}) failed ({e}); training goes on without "
               "eval_return", flush=True)
         return None
+    obs_space, act_space = envs[0].observation_space, envs[0].action_space
+    if obs_space.shape != (data.obs_dim,) or getattr(act_space, "n", None) != data.num_actions:
+        fail(f"--env {env_id} has observations {obs_space.shape} and actions {act_space}, but the "
+             f"dataset has {data.obs_dim} observation values and {data.num_actions} actions; "
+             "pass the dataset's environment")
 
     def evaluate(trainer, episodes):
         # Episode i of every seed starts from reset(seed=i); all seeds step together.
@@ -502,7 +517,10 @@ def descent_gradient_error(hp, data, seeds):
     worst, h = 0.0, 1e-6
     for k in range(len(seeds)):
         p = [t[k].detach().numpy().copy() for t in tr.q]
-        loss = lambda: numpy_descent_loss(p, hp, s[k], a[k], r[k], s2[k], m[k], xi_sa[k])  # noqa
+
+        def loss(k=k, p=p):
+            return numpy_descent_loss(p, hp, s[k], a[k], r[k], s2[k], m[k], xi_sa[k])
+
         if abs(loss() - per_seed[k].item()) > 1e-9 * max(1.0, abs(loss())):
             return math.inf  # the batched loss itself differs from the plain one
         for t, g in zip(p, grads):
@@ -524,7 +542,8 @@ def self_test():
     torch.manual_seed(0)
     checks, failures = 0, []
     data = synthetic_transitions(64, 3, 3, seed=1)
-    tiny = dict(batch=16, xi_steps=2, hidden=[5, 4], lam=0.5, lr_q=1e-2, lr_xi=1e-2)
+    tiny = {"batch": 16, "xi_steps": 2, "hidden": [5, 4], "lam": 0.5, "lr_q": 1e-2,
+            "lr_xi": 1e-2}
     variants = {
         "paper": {},
         "plain residual (beta 0)": {"debias_weight": 0.0},
@@ -534,8 +553,9 @@ def self_test():
     for name, extra in variants.items():
         err = descent_gradient_error(Hyper(**tiny, **extra), data, seeds=[3, 7])
         ok, checks = err < 1e-6, checks + 1
-        print(f"descent gradient vs float64 finite differences, {name}: max rel error "
-              f"{err:.2e} {'ok' if ok else 'FAIL'}")
+        detail = "the loss itself differs" if err == math.inf else f"max rel error {err:.2e}"
+        print(f"descent gradient vs float64 finite differences, {name}: {detail} "
+              f"{'ok' if ok else 'FAIL'}")
         if not ok:
             failures.append(f"gradient ({name})")
     # The check must catch a gradient that skips V(s') (a semi-gradient).
@@ -652,6 +672,9 @@ def main():
     if not a.dataset or not a.out:
         fail("--dataset and --out are required (or --self-test)")
     check_args(a)
+    out = Path(a.out)
+    if not out.parent.is_dir():
+        fail(f"--out {out}: its folder {out.parent} does not exist")
     if a.threads:
         torch.set_num_threads(a.threads)
     data = load_minari(a.dataset)
@@ -663,7 +686,9 @@ def main():
         iters, xi_steps, lr_q, lr_xi, lam = GENERIC_DEFAULTS
         print(f"note: no paper defaults for {env_id or 'an unnamed environment'}; using "
               "gladius's generic ones")
-    pick_ = lambda given, default: default if given is None else given  # noqa: E731
+    def pick_(given, default):
+        return default if given is None else given
+
     hp = Hyper(gamma=a.gamma, batch=a.batch, xi_steps=pick_(a.xi_steps, xi_steps),
                lr_q=pick_(a.lr_q, lr_q), lr_xi=pick_(a.lr_xi, lr_xi), lam=pick_(a.lam, lam),
                hidden=parse_hidden(a.hidden), debias_weight=a.debias_weight, huber=a.huber,
@@ -672,18 +697,19 @@ def main():
     iters = pick_(a.iters, iters)
     seeds = list(range(a.seed, a.seed + a.seeds))
     device = torch.device(a.device)
-    evaluate = make_evaluator(env_id, len(seeds)) if a.eval_every > 0 else None
+    if a.env and data.env_id and a.env != data.env_id:
+        print(f"note: --env {a.env} but the dataset names {data.env_id}; using {a.env}")
+    evaluate = make_evaluator(env_id, len(seeds), data) if a.eval_every > 0 else None
 
     trainer = OffGladiusSeeds(data, seeds, hp, device)
+    plural = "s" if len(seeds) > 1 else ""
     print(f"training Off-GLADIUS on {len(data)} transitions (obs {data.obs_dim}, "
-          f"{data.num_actions} actions, hidden {hp.hidden}), {len(seeds)} seeds on {device}: "
+          f"{data.num_actions} actions, hidden {hp.hidden}), {len(seeds)} seed{plural} on "
+          f"{device}: "
           f"{iters} iterations, xi_steps {hp.xi_steps}, lr_q {hp.lr_q}, lr_xi {hp.lr_xi}, "
           f"lambda {hp.lam}, beta {hp.debias_weight}, huber {hp.huber}, "
           f"abs {hp.abs_residual}, clip {hp.grad_clip}, wd {hp.weight_decay}, "
           f"lr_decay {hp.lr_decay}", flush=True)
-    out = Path(a.out)
-    if out.parent and not out.parent.exists():
-        fail(f"--out {out}: its folder {out.parent} does not exist")
     partial = out.with_name(out.name + ".partial")
     start = time.time()
     try:
@@ -693,15 +719,16 @@ def main():
             while trainer.iteration < iters:
                 trainer.train_iteration()
                 it = trainer.iteration
-                if it % a.log_every and it != iters:
+                # As gladius: a row every log_every iterations, at the end and at every
+                # evaluation (eval_every iterations), so evaluations land exactly there.
+                eval_now = evaluate is not None and it % a.eval_every == 0
+                if it % a.log_every and it != iters and not eval_now:
                     continue
                 m = trainer.metrics.read_and_reset()
                 elapsed = time.time() - start
-                returns = None
-                if evaluate and (it % a.eval_every == 0 or it == iters):
-                    returns = evaluate(trainer, a.eval_episodes)
+                returns = evaluate(trainer, a.eval_episodes) if eval_now else None
                 for k, seed in enumerate(seeds):
-                    writer.writerow([it, seed] + [f"{m[c][k]:.9g}" for c in CSV_COLUMNS[2:9]] +
+                    writer.writerow([it, seed] + [f"{m[c][k]:.9g}" for c in CSV_COLUMNS[2:-2]] +
                                     [f"{elapsed:.3f}",
                                      "" if returns is None else f"{returns[k]:.6g}"])
                 f.flush()
