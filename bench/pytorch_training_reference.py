@@ -31,18 +31,30 @@ Usage
 
 DIR is a Minari dataset folder, its data/ folder or its data/main_data.hdf5. The environment
 (which picks the paper's Appendix B.2 defaults and the evaluation environment) comes from the
-dataset's metadata, or --env. Seeds are FIRST .. FIRST + N - 1, as gladius's --seed/--seeds.
-The CSV has one row per seed every --log-every iterations: iteration, seed, descent_loss,
+dataset's metadata (metadata.json, or the root attributes of a Minari 0.4 file), or --env.
+Seeds are FIRST .. FIRST + N - 1, as gladius's --seed/--seeds. Options not given take
+gladius's defaults; the stabilisers (--debias-weight .. --lr-decay) are off by default, which
+is the paper's algorithm.
+
+The CSV (written to OUT.partial, renamed to OUT when training ends) has one row per seed every
+--log-every iterations, at the last iteration and at every evaluation: iteration, seed,
+descent_loss,
 ascent_loss, mean_q (batch mean of Q(s)[a] on the descent batch), td_term (mean rho(delta)),
 debias_term (mean gamma^2 rho(e)), xi_rms (sqrt of mean e^2 on the descent batch), max_abs_q
 (largest |Q(s, b)| on any descent batch of the interval), negative_rows (share of descent rows
 whose rho(delta) - beta gamma^2 rho(e) is negative, before any absolute value), elapsed_s and
-eval_return. Like
-gladius's metrics, the losses and means are averages over the iterations of the interval.
+eval_return. As in gladius's metrics, the losses and means average the iterations since the
+previous row.
 With --eval-every N, every N iterations each seed's greedy policy (argmax Q) plays
 --eval-episodes episodes in gymnasium.make(env), episode i from reset(seed=i), and eval_return is
 their mean return; this needs gymnasium: without it training goes on and eval_return stays
 empty.
+
+--self-test checks, in float64 on a tiny network: the batched first descent gradient (after
+the first iteration's xi steps) against central differences of the loss written row by row in
+numpy, for the paper's loss, beta 0, Huber and the absolute residual; that the same check
+catches a gradient that skips V(s'); and that 3 seeds trained together, every option on, give
+the parameters and metrics each gives trained alone. It exits non-zero if any check fails.
 
 Compare with gladius:
     gladius train --dataset DIR --seeds 10 --out gl
@@ -313,6 +325,7 @@ class OffGladiusSeeds:
     def __init__(self, data, seeds, hp, device, dtype=torch.float32):
         self.hp, self.seeds, self.device, self.dtype = hp, list(seeds), device, dtype
         S = len(self.seeds)
+
         def on_device(x, t=dtype):
             return torch.as_tensor(x, dtype=t, device=device)
 
