@@ -12,7 +12,7 @@
 namespace gladius {
 namespace {
 
-// The paper's environments: observation size, actions, xi_steps (DESIGN.md section 1).
+// The paper's environments: observation size, actions, xi_steps (docs/DESIGN.md section 1).
 struct PaperShape {
   const char* env;
   int obs_dim;

@@ -255,7 +255,7 @@ void BM_SampleTransitions(benchmark::State& state) {
   });
 }
 
-// The paper's configs (DESIGN.md section 1): environment, observation size, actions.
+// The paper's configs (docs/DESIGN.md section 1): environment, observation size, actions.
 struct PaperConfig {
   const char* env;
   int obs_dim;

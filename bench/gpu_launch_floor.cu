@@ -1,4 +1,4 @@
-// The launch floor on the card (DESIGN.md section 4): an empty kernel back to back, launch +
+// The launch floor on the card (docs/DESIGN.md section 4): an empty kernel back to back, launch +
 // synchronise, and CUDA-graph replay per node. Every Off-GLADIUS iteration is a few dozen
 // small kernels, so these numbers bound what any per-stage design can reach.
 #include <benchmark/benchmark.h>

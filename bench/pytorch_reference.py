@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Straightforward PyTorch Off-GLADIUS (DESIGN.md section 1), the speed reference for bench/.
+"""Straightforward PyTorch Off-GLADIUS (docs/DESIGN.md section 1), the speed reference for bench/.
 
 One iteration: xi_steps ascent Adam steps on xi (D = mean (m V(s') - xi(s)[a])^2, Q frozen),
 each on a fresh uniform batch, then one descent Adam step on Q with the full residual

@@ -1,4 +1,4 @@
-// One xi step's gradient (DESIGN.md section 1, the ascent) in three launches instead of five:
+// One xi step's gradient (docs/DESIGN.md section 1, the ascent) in three launches instead of five:
 //
 //   ascent_gradient_kernel: per batch tile, the xi forward (forward_layer_chain), then per row
 //     the ascent loss e^2, e = m V(s') - xi(s)[a], and its output gradient -2 e / B at the taken

@@ -1,4 +1,4 @@
-// Soft-Bellman loss-and-gradient kernels (DESIGN.md section 1), per row the shared
+// Soft-Bellman loss-and-gradient kernels (docs/DESIGN.md section 1), per row the shared
 // gladius::descent_row / ascent_row so that GPU and CPU compute the same function.
 //
 //   descent: L = mean_n [ (r + g m V(s') - Q(s)[a])^2 - g^2 (m V(s') - xi(s)[a])^2 ]

@@ -1,4 +1,4 @@
-// Off-GLADIUS (paper Algorithm 1, DESIGN.md section 1) against the Backend. One iteration:
+// Off-GLADIUS (paper Algorithm 1, docs/DESIGN.md section 1) against the Backend. One iteration:
 //   xi_steps times: sample B2; Q forward on s' (frozen); xi forward on s; D and dD/dxi; xi
 //                   backward (one Backend::ascent_gradient); Adam on xi
 //   once:           sample B1; Q forward on [s; s']; xi forward on s (frozen); L and dL/dQ;

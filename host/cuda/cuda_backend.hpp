@@ -1,4 +1,4 @@
-// The CUDA backend (DESIGN.md section 2): the Backend operations as fused kernels on one CUDA
+// The CUDA backend (docs/DESIGN.md section 2): the Backend operations as fused kernels on one CUDA
 // stream, repeat() as cached CUDA graphs. Internal header: the public entry point is
 // gladius::make_cuda_backend(); benchmarks include this to time on the backend's stream.
 #pragma once

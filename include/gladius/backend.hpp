@@ -1,4 +1,4 @@
-// The Backend: coarse, stream-ordered operations on device-resident arrays (DESIGN.md section 2).
+// The Backend: coarse, stream-ordered operations on device-resident arrays (docs/DESIGN.md section 2).
 //
 // Every array an operation touches lives in memory the backend allocated (host memory for the
 // CPU backend, device memory for CUDA). Operations carry a leading replica dimension R: array
@@ -121,7 +121,7 @@ struct SampleArgs {
   int streams = 1;                 // S >= 1
 };
 
-// Descent loss-and-gradient (DESIGN.md section 1) for R x B transitions.
+// Descent loss-and-gradient (docs/DESIGN.md section 1) for R x B transitions.
 struct DescentArgs {
   int replicas = 0;
   int batch = 0;

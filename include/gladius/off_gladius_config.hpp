@@ -1,4 +1,4 @@
-// Off-GLADIUS hyper-parameters (paper Appendix B.2; defaults from DESIGN.md section 1).
+// Off-GLADIUS hyper-parameters (paper Appendix B.2; defaults from docs/DESIGN.md section 1).
 #pragma once
 
 #include <cstdint>
@@ -58,7 +58,7 @@ struct OffGladiusConfig {
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
 
-  // DESIGN.md section 1 table: "CartPole-v1", "Acrobot-v1", "LunarLander-v3".
+  // docs/DESIGN.md section 1 table: "CartPole-v1", "Acrobot-v1", "LunarLander-v3".
   static OffGladiusConfig paper_defaults(const std::string& env_id);
 };
 

@@ -1,5 +1,5 @@
 // PPO (Schulman et al. 2017) on the CPU: the sub-optimal behaviour policy of the paper's data
-// (DESIGN.md "The paper's data").
+// (docs/DESIGN.md "The paper's data").
 //
 // Hyper-parameters are stable-baselines3's PPO defaults (clipped surrogate with clip 0.2, GAE
 // lambda 0.95, gamma 0.99, n_steps 2048 on one environment, minibatch 64, 10 epochs, Adam lr 3e-4

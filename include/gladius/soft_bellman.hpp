@@ -1,5 +1,5 @@
 // The soft-Bellman arithmetic of one row, shared by the CPU backend and the CUDA kernels so that
-// both compute the same function (DESIGN.md section 1).
+// both compute the same function (docs/DESIGN.md section 1).
 //
 //   V(s)   = lambda logsumexp_a(Q(s,a) / lambda) = M + lambda log sum_a exp((Q(s,a) - M) / lambda)
 //   pi(a|s) = softmax_a(Q(s,a) / lambda)

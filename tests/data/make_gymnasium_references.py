@@ -12,7 +12,7 @@ so the C++ test replays the same sequence without re-deciding.
 LunarLander-v3: pybox2d (Box2D 2.3) and the system Box2D 2.4 differ, so only episode statistics
 are compared, for the random policy and Gymnasium's heuristic() controller:
   - "numpy_stream": Gymnasium as shipped (numpy's generator), 100 episodes on seeds 0-99 (the
-    numbers DESIGN.md quotes) and 1000 on seeds 0-999;
+    numbers docs/DESIGN.md quotes) and 1000 on seeds 0-999;
   - "gladius_stream": Gymnasium with its np_random replaced by a Python port of gladius's
     EnvRng (host/envs/env_rng.hpp), so terrain, initial push, engine dispersion and random
     actions are the very draws the C++ port makes for the same seed; the per-seed returns then
