@@ -1,5 +1,4 @@
-// The Backend: coarse, stream-ordered operations on device-resident arrays (docs/DESIGN.md section
-// 2).
+// The Backend: coarse, stream-ordered operations on device-resident arrays (docs/DESIGN.md §2).
 //
 // Every array an operation touches lives in memory the backend allocated (host memory for the
 // CPU backend, device memory for CUDA). Operations carry a leading replica dimension R: array
