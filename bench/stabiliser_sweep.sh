@@ -34,13 +34,14 @@ fi
 
 # name env flags: one trainer each, its list flags forming the replica grid.
 grids=(
-  "acro Acrobot-v1 --debias-weight 0,1 --lr-xi 3e-4,3e-3 --grad-clip 0,1 --lr-decay 0,1e-4 --seeds 3"
-  "ll LunarLander-v3 --debias-weight 0,1 --huber 0,1 --lr-decay 0,1e-4 --seeds 3"
+  "acro Acrobot-v1 --debias-weight 0,0.5,1 --init-bias 0,auto --lr-xi 3e-4,3e-3 --seeds 3"
+  "ll LunarLander-v3 --debias-weight 0,1 --init-bias 0,auto --huber 0,1 --seeds 3"
+  "acro-opt Acrobot-v1 --debias-weight 0,1 --grad-clip 0,1 --lr-decay 0,1e-4 --seeds 3"
   "acro-shape Acrobot-v1 --debias-weight 1 --abs-residual 0,1 --huber 0,1 --seeds 3"
   "ll-xi LunarLander-v3 --debias-weight 1 --xi-steps 20 --lr-xi 3e-3,1e-2 --grad-clip 0,1 --seeds 3"
 )
-# Without MPS the processes take turns on the GPU, so their GPU times add up: acro (48
-# replicas, ~130 s on an H100) and ll (24, ~220 s) fit one call; name the others in GRIDS.
+# Without MPS the processes take turns on the GPU, so their GPU times add up: acro (36
+# replicas, ~110 s on an H100) and ll (24, ~220 s) fit one call; name the others in GRIDS.
 default_grids="acro ll"
 start=$(date +%s)
 limit=$((deadline - start))

@@ -54,7 +54,7 @@ namespace fs = std::filesystem;
 struct TrainOptions {
   std::string dataset, out, config, backend = "cpu", hidden, lr_q, lr_xi, lambda;
   std::string metrics_format = "csv", schedule, preset = "paper";
-  std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay;
+  std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay, init_bias;
   std::string env, eval_policy = "greedy", algo = "off-gladius";
   std::optional<float> cql_alpha, optidice_alpha;
   std::optional<std::int64_t> target_update_every;
@@ -71,8 +71,36 @@ struct TrainOptions {
 // The stabiliser flags, each a comma-separated list that joins the replica grid.
 struct StabiliserLists {
   std::vector<float> debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay;
+  std::vector<std::optional<float>> init_bias;  // nullopt: "auto", from the dataset
   bool any = false;
 };
+
+// "auto,0,-10": each entry a number or auto (the dataset's mean reward / (1 - gamma)).
+std::vector<std::optional<float>> parse_init_bias(const std::string& text) {
+  std::vector<std::optional<float>> values;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, ',')) {
+    if (part == "auto") {
+      values.emplace_back(std::nullopt);
+      continue;
+    }
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(part, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != part.size() || !std::isfinite(v)) {
+      throw std::invalid_argument("--init-bias '" + text +
+                                  "' is invalid: expected numbers or auto, comma-separated");
+    }
+    values.emplace_back(static_cast<float>(v));
+  }
+  if (values.empty()) throw std::invalid_argument("--init-bias needs at least one value");
+  return values;
+}
 
 StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& base) {
   StabiliserLists l;
@@ -93,6 +121,12 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
   l.grad_clip = list(o.grad_clip, "--grad-clip", base.grad_clip);
   l.weight_decay = list(o.weight_decay, "--weight-decay", base.weight_decay);
   l.lr_decay = list(o.lr_decay, "--lr-decay", base.lr_decay);
+  if (o.init_bias.empty()) {
+    l.init_bias = {base.init_bias_from_data ? std::nullopt : std::optional<float>(base.init_bias)};
+  } else {
+    l.any = true;
+    l.init_bias = parse_init_bias(o.init_bias);
+  }
   return l;
 }
 
@@ -133,8 +167,8 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
   const StabiliserLists stab = parse_stabilisers(o, base);
   if (stab.any && o.algo != "off-gladius") {
     throw std::invalid_argument(
-        "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay and --lr-decay "
-        "are Off-GLADIUS options; they need --algo off-gladius");
+        "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay, --lr-decay and "
+        "--init-bias are Off-GLADIUS options; they need --algo off-gladius");
   }
   const bool grid =
       !o.lr_q.empty() || !o.lr_xi.empty() || !o.lambda.empty() || o.seeds || o.seed || stab.any;
@@ -158,20 +192,23 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
                 for (float gc : stab.grad_clip)
                   for (float wd : stab.weight_decay)
                     for (float ld : stab.lr_decay)
-                      for (int s = 0; s < seeds; ++s) {
-                        ReplicaConfig r = base;
-                        r.seed = first_seed + static_cast<std::uint64_t>(s);
-                        r.lr_q = q;
-                        r.lr_xi = x;
-                        r.lambda = l;
-                        r.debias_weight = dw;
-                        r.huber = hu;
-                        r.abs_residual = ab != 0;
-                        r.grad_clip = gc;
-                        r.weight_decay = wd;
-                        r.lr_decay = ld;
-                        c.replicas.push_back(r);
-                      }
+                      for (const std::optional<float>& ib : stab.init_bias)
+                        for (int s = 0; s < seeds; ++s) {
+                          ReplicaConfig r = base;
+                          r.seed = first_seed + static_cast<std::uint64_t>(s);
+                          r.lr_q = q;
+                          r.lr_xi = x;
+                          r.lambda = l;
+                          r.debias_weight = dw;
+                          r.huber = hu;
+                          r.abs_residual = ab != 0;
+                          r.grad_clip = gc;
+                          r.weight_decay = wd;
+                          r.lr_decay = ld;
+                          r.init_bias_from_data = !ib.has_value();
+                          r.init_bias = ib.value_or(0.0f);
+                          c.replicas.push_back(r);
+                        }
   }
   c.validate();
   return c;
@@ -200,6 +237,13 @@ struct EvalResult {
 };
 using EvalRow = std::vector<std::optional<EvalResult>>;  // per replica
 
+std::string init_bias_text(const ReplicaConfig& r) {
+  if (r.init_bias_from_data) return "auto";
+  std::ostringstream out;
+  out << r.init_bias;
+  return out.str();
+}
+
 class MetricsLog {
  public:
   // `num_actions` columns greedy_a<k> carry the probe's greedy-action shares.
@@ -208,7 +252,7 @@ class MetricsLog {
     if (!out_) throw std::runtime_error(file.string() + ": cannot open for writing");
     if (!jsonl_) {
       out_ << "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
-              "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,td_term,"
+              "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,td_term,"
               "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
       for (int a = 0; a < num_actions_; ++a) out_ << "greedy_a" << a << ',';
       out_ << "it_per_s,elapsed_s,eval_return,eval_std\n";
@@ -237,6 +281,7 @@ class MetricsLog {
                                {"grad_clip", rc.grad_clip},
                                {"weight_decay", rc.weight_decay},
                                {"lr_decay", rc.lr_decay},
+                               {"init_bias", init_bias_text(rc)},
                                {"it_per_s", it_per_s},
                                {"elapsed_s", elapsed},
                                {"eval_return", e ? nlohmann::json(e->mean) : nlohmann::json()},
@@ -256,7 +301,7 @@ class MetricsLog {
              << ',' << rc.lambda << ',' << m.descent_loss[r] << ',' << m.ascent_loss[r] << ','
              << m.mean_q[r] << ',' << rc.debias_weight << ',' << rc.huber << ','
              << (rc.abs_residual ? 1 : 0) << ',' << rc.grad_clip << ',' << rc.weight_decay << ','
-             << rc.lr_decay << ',';
+             << rc.lr_decay << ',' << init_bias_text(rc) << ',';
         if (probe) {
           out_ << m.td_term[r] << ',' << m.debias_term[r] << ',' << m.negative_rows[r] << ','
                << m.max_abs_q[r] << ',' << probe->q_grad_norm[r] << ',' << probe->xi_grad_norm[r]
@@ -531,6 +576,9 @@ void register_train_command(CLI::App& app) {
                   "Clip each gradient value to [-c, c] before Adam (0: off; list: grid)");
   cmd->add_option("--weight-decay", o->weight_decay,
                   "Decoupled (AdamW) weight decay of both networks (0: off; list: grid)");
+  cmd->add_option("--init-bias", o->init_bias,
+                  "Initial output bias of Q and xi: a number, or auto = the dataset's mean "
+                  "reward / (1 - gamma) (0: the paper; list: grid)");
   cmd->add_option("--lr-decay", o->lr_decay,
                   "Decay k of both step sizes, lr / (1 + k t) (0: off; list: grid)");
   cmd->add_option("--seed", o->seed, "Seed (first seed with --seeds)");

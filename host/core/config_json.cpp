@@ -14,7 +14,9 @@ nlohmann::json config_to_json(const OffGladiusConfig& c) {
                         {"abs_residual", r.abs_residual},
                         {"grad_clip", r.grad_clip},
                         {"weight_decay", r.weight_decay},
-                        {"lr_decay", r.lr_decay}});
+                        {"lr_decay", r.lr_decay},
+                        {"init_bias", r.init_bias},
+                        {"init_bias_from_data", r.init_bias_from_data}});
   }
   return {{"gamma", c.gamma},
           {"batch", c.batch},
@@ -57,6 +59,8 @@ OffGladiusConfig config_from_json(const nlohmann::json& j) {
     rc.grad_clip = r.value("grad_clip", rc.grad_clip);
     rc.weight_decay = r.value("weight_decay", rc.weight_decay);
     rc.lr_decay = r.value("lr_decay", rc.lr_decay);
+    rc.init_bias = r.value("init_bias", rc.init_bias);
+    rc.init_bias_from_data = r.value("init_bias_from_data", rc.init_bias_from_data);
     c.replicas.push_back(rc);
   }
   return c;

@@ -64,6 +64,7 @@ void OffGladiusConfig::validate() const {
           prefix + "weight_decay", str(r.weight_decay), "a decoupled weight decay in [0, 1)");
     check(std::isfinite(r.lr_decay) && r.lr_decay >= 0 && r.lr_decay <= 1, prefix + "lr_decay",
           str(r.lr_decay), "a decay rate k in [0, 1] of lr / (1 + k t) (0: off)");
+    check(std::isfinite(r.init_bias), prefix + "init_bias", str(r.init_bias), "a finite value");
     check(r.lr_decay == 0 || schedule == StepSchedule::kConstant, prefix + "lr_decay",
           str(r.lr_decay), "0 with schedule = \"inverse_time\", which sets the decay itself");
   }
@@ -118,6 +119,16 @@ void read_replica(const cpptoml::table& table, ReplicaConfig& r, const std::stri
   if (auto v = table.get_as<double>("grad_clip")) r.grad_clip = static_cast<float>(*v);
   if (auto v = table.get_as<double>("weight_decay")) r.weight_decay = static_cast<float>(*v);
   if (auto v = table.get_as<double>("lr_decay")) r.lr_decay = static_cast<float>(*v);
+  if (table.contains("init_bias")) {
+    if (auto v = table.get_as<double>("init_bias")) {
+      r.init_bias = static_cast<float>(*v);
+      r.init_bias_from_data = false;
+    } else if (auto t = table.get_as<std::string>("init_bias"); t && *t == "auto") {
+      r.init_bias_from_data = true;
+    } else {
+      throw std::invalid_argument(where + ": init_bias must be a number or \"auto\"");
+    }
+  }
 }
 
 }  // namespace
@@ -137,15 +148,16 @@ OffGladiusConfig load_config_toml(const std::filesystem::path& file, OffGladiusC
       "huber",     "abs_residual", "grad_clip",   "weight_decay", "lr_decay"};
   for (const auto& [key, value] : *root) {
     if (!kKnown.count(key)) {
-      throw std::invalid_argument(where + ": unknown key '" + key +
-                                  "' (known: gamma, batch, xi_steps, iterations, hidden, "
-                                  "init_gain, log_every, schedule, schedule_c2, adam_beta1, "
-                                  "adam_beta2, adam_eps, seed, lr_q, lr_xi, lambda, debias_weight, "
-                                  "huber, abs_residual, grad_clip, weight_decay, lr_decay, "
-                                  "[[replica]])");
+      throw std::invalid_argument(
+          where + ": unknown key '" + key +
+          "' (known: gamma, batch, xi_steps, iterations, hidden, "
+          "init_gain, log_every, schedule, schedule_c2, adam_beta1, "
+          "adam_beta2, adam_eps, seed, lr_q, lr_xi, lambda, debias_weight, "
+          "huber, abs_residual, grad_clip, weight_decay, lr_decay, init_bias, "
+          "[[replica]])");
     }
-    const bool numeric =
-        key != "hidden" && key != "schedule" && key != "replica" && key != "abs_residual";
+    const bool numeric = key != "hidden" && key != "schedule" && key != "replica" &&
+                         key != "abs_residual" && key != "init_bias";
     if (numeric && !value->is_value()) {
       throw std::invalid_argument(where + ": key '" + key + "' must be a number");
     }

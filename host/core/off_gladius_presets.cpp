@@ -36,6 +36,7 @@ void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config)
         r.debias_weight = 0.0f;
         r.grad_clip = 1.0f;
         r.lr_decay = 1e-5f;
+        r.init_bias_from_data = true;
       }
       return;
     case OffGladiusPreset::kAuthors:

@@ -71,12 +71,18 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   std::vector<float> q_init(qs), xi_init(xs), lambda(R);
   std::vector<StepSize> q_lr(R), xi_lr(R);
   std::vector<DescentShape> shape(R);
+  const float reward_level = mean_reward_level(data, config_.gamma);
   for (int r = 0; r < R; ++r) {
     const ReplicaConfig& rc = config_.replicas[r];
     orthogonal_init(q_layout_, derive_seed(rc.seed, kFirstNetworkInitStream), config_.init_gain,
                     q_init.data() + r * q_layout_.stride());
     orthogonal_init(xi_layout_, derive_seed(rc.seed, kSecondNetworkInitStream), config_.init_gain,
                     xi_init.data() + r * xi_layout_.stride());
+    const float bias = rc.init_bias_from_data ? reward_level : rc.init_bias;
+    if (bias != 0.0f) {
+      set_output_bias(q_layout_, bias, q_init.data() + r * q_layout_.stride());
+      set_output_bias(xi_layout_, bias, xi_init.data() + r * xi_layout_.stride());
+    }
     q_lr[r] = replica_step_size(config_, rc, rc.lr_q);
     xi_lr[r] = replica_step_size(config_, rc, rc.lr_xi);
     lambda[r] = rc.lambda;

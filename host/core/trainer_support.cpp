@@ -125,6 +125,18 @@ TrainingMetrics read_and_reset_metrics(Backend& backend, float* metrics, int rep
   return m;
 }
 
+float mean_reward_level(const Dataset& data, float gamma) {
+  if (data.reward.empty()) return 0.0f;
+  double sum = 0;
+  for (float r : data.reward) sum += r;
+  return static_cast<float>(sum / static_cast<double>(data.reward.size()) / (1.0 - gamma));
+}
+
+void set_output_bias(const MlpLayout& layout, float bias, float* params) {
+  const LayerSlice& out = layout.layers().back();
+  for (int o = 0; o < out.out; ++o) params[out.bias_offset + static_cast<std::size_t>(o)] = bias;
+}
+
 StepSize replica_step_size(const OffGladiusConfig& config, const ReplicaConfig& replica, float lr) {
   StepSize s;
   if (replica.lr_decay > 0) {

@@ -95,6 +95,14 @@ std::string unique_graph_key(const std::string& algorithm);
 // replica's gradient clipping and weight decay.
 StepSize replica_step_size(const OffGladiusConfig& config, const ReplicaConfig& replica, float lr);
 
+// The dataset's mean reward / (1 - gamma): the value of earning its average reward forever, the
+// level that init_bias_from_data starts Q and xi at. Residual-gradient descent moves a common
+// shift of every Q(s, a) with (1 - gamma)^2 times the curvature of a single entry (1e-4 at
+// gamma 0.99), so starting there saves it the slowest part of its way.
+float mean_reward_level(const Dataset& data, float gamma);
+// Sets the output layer's biases of one replica's parameters (layout's flat layout) to `bias`.
+void set_output_bias(const MlpLayout& layout, float bias, float* params);
+
 // Copies R x kNumMetrics accumulated metrics back, zeroes them, and returns their means.
 TrainingMetrics read_and_reset_metrics(Backend& backend, float* metrics, int replicas,
                                        std::int64_t iteration);

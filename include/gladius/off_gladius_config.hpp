@@ -21,7 +21,10 @@ enum class StepSchedule {
 //   debias_weight, huber, abs_residual: the descent loss's DescentShape (gladius/soft_bellman.hpp);
 //   grad_clip, weight_decay: the Adam step's (gladius/adam.hpp), for both networks;
 //   lr_decay k: lr_t = lr / (1 + k t) for both networks, t the iterations completed before the
-//               update (the authors' public code's decay; needs schedule = constant).
+//               update (the authors' public code's decay; needs schedule = constant);
+//   init_bias, init_bias_from_data: the output biases of Q and xi start at init_bias, or at the
+//               dataset's mean reward / (1 - gamma), the value of earning the average reward
+//               forever (instead of 0).
 // Per replica, so that a grid over them trains in one launch.
 struct ReplicaConfig {
   std::uint64_t seed = 0;
@@ -34,6 +37,8 @@ struct ReplicaConfig {
   float grad_clip = 0.0f;
   float weight_decay = 0.0f;
   float lr_decay = 0.0f;
+  float init_bias = 0.0f;
+  bool init_bias_from_data = false;
   bool operator==(const ReplicaConfig&) const = default;
 
   DescentShape descent_shape() const {

@@ -72,7 +72,7 @@ TEST_F(StabiliserFlags, ListsJoinTheReplicaGridAndReachTheMetrics) {
   const fs::path out = dir() / "grid";
   const CliResult r = run(train(out) +
                           "--debias-weight 0,1 --grad-clip 0,0.5 --abs-residual 1 --huber 0.7 "
-                          "--weight-decay 1e-3 --lr-decay 1e-4 --seeds 2");
+                          "--weight-decay 1e-3 --lr-decay 1e-4 --init-bias auto --seeds 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = read_rows(out / "metrics.csv");
   ASSERT_EQ(rows.size(), 2u * 8u);  // 2 log rows x (2 x 2 x 2 seeds) replicas
@@ -83,6 +83,7 @@ TEST_F(StabiliserFlags, ListsJoinTheReplicaGridAndReachTheMetrics) {
     EXPECT_EQ(row.at("huber"), "0.7");
     EXPECT_EQ(row.at("weight_decay"), "0.001");
     EXPECT_EQ(row.at("lr_decay"), "0.0001");
+    EXPECT_EQ(row.at("init_bias"), "auto");
     for (const char* column : {"td_term", "debias_term", "negative_rows", "max_abs_q",
                                "q_grad_norm", "xi_grad_norm", "greedy_a0"}) {
       ASSERT_FALSE(row.at(column).empty()) << column;
@@ -105,6 +106,7 @@ TEST_F(StabiliserFlags, ListsJoinTheReplicaGridAndReachTheMetrics) {
   ASSERT_EQ(replicas.size(), 8u);
   EXPECT_EQ(replicas[0].at("debias_weight"), 0.0);
   EXPECT_EQ(replicas[0].at("abs_residual"), true);
+  EXPECT_EQ(replicas[0].at("init_bias_from_data"), true);
 }
 
 TEST_F(StabiliserFlags, PresetsApplyAndFlagsOverrideThem) {
@@ -139,6 +141,7 @@ TEST_F(StabiliserFlags, MisuseIsRefusedNamingTheFlag) {
       {"--algo cql --debias-weight 0", "--algo off-gladius"},
       {"--algo optidice --preset stable", "--algo off-gladius"},
       {"--preset fast", "--preset"},
+      {"--init-bias high", "--init-bias"},
   };
   int i = 0;
   for (const Case& c : cases) {

@@ -341,6 +341,40 @@ TEST(Presets, EachPresetSetsWhatItSays) {
   }
 }
 
+TEST(InitBias, FromDataStartsQAndXiAtTheMeanRewardLevel) {
+  const TabularMdp mdp = TabularMdp::random(4, 2, 5, 0.1, 0.0);
+  const Dataset data = flatten_episodes(sample_tabular_episodes(mdp, 50, 6, 3), 4, 2);
+  OffGladiusConfig config;
+  config.hidden = {8};
+  config.gamma = 0.9f;
+  ReplicaConfig plain{3}, level = plain, fixed = plain;
+  level.init_bias_from_data = true;
+  fixed.init_bias = -7.5f;
+  config.replicas = {plain, level, fixed};
+  auto backend = make_cpu_backend(1);
+  OffGladiusTrainer trainer(*backend, data, config);
+  double mean = 0;
+  for (float r : data.reward) mean += r;
+  mean /= double(data.reward.size());
+  const float expected = static_cast<float>(mean / (1.0 - double(0.9f)));
+  EXPECT_FLOAT_EQ(mean_reward_level(data, 0.9f), expected);
+  const LayerSlice& out = trainer.q_layout().layers().back();
+  const ReplicaState s0 = trainer.state(0), s1 = trainer.state(1), s2 = trainer.state(2);
+  for (std::size_t i = 0; i < s0.q_params.size(); ++i) {
+    const bool output_bias = i >= out.bias_offset && i < out.bias_offset + out.out;
+    if (output_bias) {
+      EXPECT_EQ(s0.q_params[i], 0.0f);
+      EXPECT_EQ(s1.q_params[i], expected);
+      EXPECT_EQ(s1.xi_params[i], expected);
+      EXPECT_EQ(s2.q_params[i], -7.5f);
+    } else {
+      // Everything else is the same seed's orthogonal initialisation.
+      EXPECT_EQ(s1.q_params[i], s0.q_params[i]) << i;
+      EXPECT_EQ(s2.xi_params[i], s0.xi_params[i]) << i;
+    }
+  }
+}
+
 // Replicas with different stabilisers advance in the same launches without touching each
 // other: training them together equals training each alone, bit for bit.
 TEST(StabiliserReplicas, TrainTogetherAsTheyTrainAlone) {
@@ -359,6 +393,7 @@ TEST(StabiliserReplicas, TrainTogetherAsTheyTrainAlone) {
   b.grad_clip = 0.05f;
   b.weight_decay = 1e-2f;
   b.lr_decay = 1e-2f;
+  b.init_bias_from_data = true;
   auto backend = make_cpu_backend(1);
   config.replicas = {a, b};
   OffGladiusTrainer both(*backend, data, config);
