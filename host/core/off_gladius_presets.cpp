@@ -17,7 +17,13 @@ std::string preset_name(OffGladiusPreset preset) {
     case OffGladiusPreset::kPaper:
       return "paper";
     case OffGladiusPreset::kStable:
-      return "stable";
+      // docs/REPRODUCTION.md section 2: Algorithm 1 unchanged, with Q and xi starting at the
+      // dataset's reward level mean(r) / (1 - gamma) instead of 0. Residual-gradient descent
+      // moves the common level of Q with (1 - gamma)^2 times the curvature of a single entry,
+      // so from 0 it barely gets there in the paper's budget, and along that nearly flat
+      // direction the bias correction can push Q up unopposed.
+      for (ReplicaConfig& r : config.replicas) r.init_bias_from_data = true;
+      return;
     case OffGladiusPreset::kAuthors:
       return "authors";
   }

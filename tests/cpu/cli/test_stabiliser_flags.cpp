@@ -117,7 +117,7 @@ TEST_F(StabiliserFlags, PresetsApplyAndFlagsOverrideThem) {
   const auto record = nlohmann::json::parse(test::read_text(out / "run.json"));
   EXPECT_EQ(record.at("preset"), "stable");
   const auto& replica = record.at("config").at("replicas").at(0);
-  EXPECT_EQ(replica.at("debias_weight"), 0.0);
+  EXPECT_EQ(replica.at("init_bias_from_data"), true);
   EXPECT_EQ(replica.at("grad_clip"), 2.0);
 
   const fs::path authors = dir() / "authors";

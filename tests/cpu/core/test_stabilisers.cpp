@@ -318,7 +318,10 @@ TEST(Presets, EachPresetSetsWhatItSays) {
   c = paper;
   c.replicas = {ReplicaConfig{7}, ReplicaConfig{8}};
   apply_off_gladius_preset(OffGladiusPreset::kStable, c);
-  for (const ReplicaConfig& r : c.replicas) EXPECT_EQ(r.debias_weight, 0.0f);
+  for (const ReplicaConfig& r : c.replicas) {
+    EXPECT_TRUE(r.init_bias_from_data);
+    EXPECT_EQ(r.debias_weight, 1.0f);  // Algorithm 1's loss, unchanged
+  }
   EXPECT_EQ(c.replicas[1].seed, 8u);
   c.validate();
 
