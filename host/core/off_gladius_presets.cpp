@@ -17,13 +17,7 @@ std::string preset_name(OffGladiusPreset preset) {
     case OffGladiusPreset::kPaper:
       return "paper";
     case OffGladiusPreset::kStable:
-      // docs/REPRODUCTION.md section 2: Algorithm 1 unchanged, with Q and xi starting at the
-      // dataset's reward level mean(r) / (1 - gamma) instead of 0. Residual-gradient descent
-      // moves the common level of Q with (1 - gamma)^2 times the curvature of a single entry,
-      // so from 0 it barely gets there in the paper's budget, and along that nearly flat
-      // direction the bias correction can push Q up unopposed.
-      for (ReplicaConfig& r : config.replicas) r.init_bias_from_data = true;
-      return;
+      return "stable";
     case OffGladiusPreset::kAuthors:
       return "authors";
   }
@@ -35,15 +29,12 @@ void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config)
     case OffGladiusPreset::kPaper:
       return;
     case OffGladiusPreset::kStable:
-      // docs/REPRODUCTION.md section 3: the bias correction removed (all three environments
-      // are deterministic given (s, a), so the ideal correction is 0 and a lagging xi only adds
-      // an exploitable negative term), gradient values clipped at 1, and the step size decayed.
-      for (ReplicaConfig& r : config.replicas) {
-        r.debias_weight = 0.0f;
-        r.grad_clip = 1.0f;
-        r.lr_decay = 1e-5f;
-        r.init_bias_from_data = true;
-      }
+      // docs/REPRODUCTION.md section 2: Algorithm 1 unchanged, with Q and xi starting at the
+      // dataset's reward level mean(r) / (1 - gamma) instead of 0. Residual-gradient descent
+      // moves the common level of Q with (1 - gamma)^2 times the curvature of a single entry,
+      // so from 0 it barely gets there in the paper's budget, and along that nearly flat
+      // direction the bias correction can push Q up unopposed.
+      for (ReplicaConfig& r : config.replicas) r.init_bias_from_data = true;
       return;
     case OffGladiusPreset::kAuthors:
       // The authors' public code (gym_tuned.json): gamma 0.95, three hidden layers of 128,
