@@ -5,7 +5,7 @@
 # repro.tgz (every result, curve and log of the run, without datasets, policies and
 # checkpoints), written on exit, also after a timeout.
 #
-#   OUT=dir bench/device_reproduce.sh [BUDGET_S=540] [extra gladius reproduce flags...]
+#   OUT=dir [ALGOS=paper,stable,...] bench/device_reproduce.sh [BUDGET_S=540] [more reproduce flags]
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out=${OUT:-device-out}
@@ -25,7 +25,7 @@ trap 'exit 143' TERM INT
 OUT=$out STAGES=tests SANITIZE=0 bash bench/device_run.sh >"$out/tests.log" 2>&1 &
 tests=$!
 timeout "$budget" build-device/gladius reproduce --out "$run" --force --backend cuda \
-  --algos paper,stable,authors,cql,optidice "$@" >/tmp/gladius-reproduce.log 2>&1
+  --algos "${ALGOS:-paper,stable,authors,cql,optidice}" "$@" >/tmp/gladius-reproduce.log 2>&1
 echo "reproduce exit $?"
 wait "$tests"
 grep -E '^\[  (PASSED|FAILED) ' "$out/gpu_tests.log" 2>/dev/null | head -20
