@@ -3,7 +3,6 @@
 
 #include <hdf5.h>
 
-#include <string>
 #include <utility>
 
 namespace gladius::data_detail {
@@ -89,15 +88,5 @@ class Hdf5ErrorSilencer {
   H5E_auto2_t old_func_ = nullptr;
   void* old_data_ = nullptr;
 };
-
-// A dtype as numpy would name it ("float32", "int64", "bool", "string", ...), for messages
-// that Python users recognise.
-std::string hdf5_type_name(hid_t type);
-
-// True for h5py's boolean: an enum over a 1-byte integer whose members are FALSE = 0, TRUE = 1.
-bool is_h5py_bool(hid_t type);
-
-// h5py's boolean type, as `h5py` creates it for numpy bool arrays.
-Hid make_h5py_bool_type();
 
 }  // namespace gladius::data_detail

@@ -10,10 +10,8 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -23,7 +21,10 @@
 #include <nlohmann/json.hpp>
 
 #include "gladius/dataset.hpp"
+#include "host/core/input_file.hpp"
 #include "host/data/hdf5_handle.hpp"
+#include "host/data/hdf5_storage.hpp"
+#include "host/data/hdf5_types.hpp"
 #include "host/data/minari_spaces.hpp"
 
 namespace gladius {
@@ -32,10 +33,13 @@ namespace {
 namespace fs = std::filesystem;
 using data_detail::Hdf5ErrorSilencer;
 using data_detail::Hid;
+using data_detail::StorageBudget;
 using nlohmann::json;
 
 constexpr const char* kMainFile = "main_data.hdf5";
 constexpr const char* kMetadataFile = "metadata.json";
+// metadata.json holds a few KB of text; anything near this limit is not Minari's.
+constexpr std::uintmax_t kMaxMetadataBytes = std::uintmax_t{64} << 20;
 
 [[noreturn]] void fail(const std::string& file, const std::string& where, const std::string& what) {
   throw std::runtime_error(file + ": " + (where.empty() ? "" : where + ": ") + what);
@@ -73,7 +77,9 @@ Location locate(const fs::path& path) {
   }
   if (fs::is_directory(path, ec)) {
     for (const fs::path& dir : {path, path / "data"}) {
-      if (fs::is_regular_file(dir / kMainFile, ec)) {
+      // exists, not is_regular_file: a main_data.hdf5 that is a FIFO or a directory is refused
+      // by name (check_input_file) rather than reported missing.
+      if (fs::exists(dir / kMainFile, ec)) {
         return {dir / kMainFile, dir / kMetadataFile};
       }
     }
@@ -97,7 +103,12 @@ std::optional<std::int64_t> metadata_integer(const json& meta, const char* key,
                                              const std::string& origin) {
   if (!meta.contains(key) || meta[key].is_null()) return std::nullopt;
   if (!meta[key].is_number_integer()) {
-    fail(origin, key, "expected an integer, found " + meta[key].dump());
+    fail(origin, key, "expected an integer, found " + data_detail::json_excerpt(meta[key]));
+  }
+  if (meta[key].is_number_unsigned() &&
+      meta[key].get<std::uint64_t>() >
+          static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+    fail(origin, key, "is " + meta[key].dump() + ", too large for a count");
   }
   return meta[key].get<std::int64_t>();
 }
@@ -105,11 +116,8 @@ std::optional<std::int64_t> metadata_integer(const json& meta, const char* key,
 RawMetadata read_metadata_json(const fs::path& path) {
   RawMetadata raw;
   raw.origin = path.string();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(raw.origin, "", "cannot be opened for reading");
-  std::ostringstream text;
-  text << in.rdbuf();
-  const json meta = data_detail::parse_python_json(text.str(), raw.origin);
+  const std::string text = read_input_file(path, "Minari metadata file", kMaxMetadataBytes);
+  const json meta = data_detail::parse_python_json(text, raw.origin);
   if (!meta.is_object()) fail(raw.origin, "", "is not a JSON object");
   for (const char* key : {"observation_space", "action_space"}) {
     if (!meta.contains(key)) {
@@ -130,11 +138,16 @@ RawMetadata read_metadata_json(const fs::path& path) {
   return raw;
 }
 
-// HDF5 attribute access on an open object; nullopt when the attribute does not exist.
+// HDF5 attribute access on an open object; nullopt when the attribute does not exist. Every
+// attribute is checked to be one value of the expected type before it is read: HDF5 writes as
+// many elements as the attribute's dataspace holds, at the size its datatype claims.
 class AttributeReader {
  public:
-  AttributeReader(hid_t object, std::string file, std::string where)
-      : object_(object), file_(std::move(file)), where_(std::move(where)) {}
+  AttributeReader(hid_t object, std::string file, std::string where, std::uintmax_t file_bytes)
+      : object_(object),
+        file_(std::move(file)),
+        where_(std::move(where)),
+        file_bytes_(file_bytes) {}
 
   std::optional<std::string> string(const char* name) const {
     Hid attr = open(name);
@@ -144,10 +157,14 @@ class AttributeReader {
       fail(file_, label(name),
            "is " + data_detail::hdf5_type_name(type.get()) + ", expected a string");
     }
+    check_single_value(attr.get(), name, "one string");
     if (H5Tis_variable_str(type.get()) > 0) {
       Hid mem(H5Tcopy(H5T_C_S1));
-      H5Tset_size(mem.get(), H5T_VARIABLE);
-      H5Tset_cset(mem.get(), H5Tget_cset(type.get()));
+      const H5T_cset_t cset = H5Tget_cset(type.get());
+      if (!mem || H5Tset_size(mem.get(), H5T_VARIABLE) < 0 ||
+          (cset != H5T_CSET_ASCII && cset != H5T_CSET_UTF8) || H5Tset_cset(mem.get(), cset) < 0) {
+        fail(file_, label(name), "is a string in an unknown character set; expected UTF-8");
+      }
       char* value = nullptr;
       if (H5Aread(attr.get(), mem.get(), &value) < 0 || value == nullptr) {
         fail(file_, label(name), "cannot be read");
@@ -157,6 +174,11 @@ class AttributeReader {
       return out;
     }
     const std::size_t size = H5Tget_size(type.get());
+    if (size == 0 || size > file_bytes_) {
+      fail(file_, label(name),
+           "claims a " + std::to_string(size) + "-byte string in a " + std::to_string(file_bytes_) +
+               "-byte file (is the file corrupt?)");
+    }
     std::string out(size, '\0');
     if (H5Aread(attr.get(), type.get(), out.data()) < 0) fail(file_, label(name), "cannot be read");
     out.resize(out.find('\0') == std::string::npos ? size : out.find('\0'));
@@ -167,14 +189,25 @@ class AttributeReader {
     Hid attr = open(name);
     if (!attr) return std::nullopt;
     Hid type(H5Aget_type(attr.get()));
-    Hid space(H5Aget_space(attr.get()));
-    if (H5Tget_class(type.get()) != H5T_INTEGER || H5Sget_simple_extent_npoints(space.get()) != 1) {
+    if (!data_detail::is_standard_integer(type.get())) {
       fail(file_, label(name),
            "is " + data_detail::hdf5_type_name(type.get()) + ", expected one integer");
     }
+    check_single_value(attr.get(), name, "one integer");
+    if (H5Tget_sign(type.get()) == H5T_SGN_NONE && H5Tget_size(type.get()) == 8) {
+      std::uint64_t value = 0;
+      if (H5Aread(attr.get(), H5T_NATIVE_UINT64, &value) < 0) {
+        fail(file_, label(name), "cannot be read");
+      }
+      if (value > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+        fail(file_, label(name), "is " + std::to_string(value) + ", too large for a count");
+      }
+      return static_cast<std::int64_t>(value);
+    }
     std::int64_t value = 0;
-    if (H5Aread(attr.get(), H5T_NATIVE_INT64, &value) < 0)
+    if (H5Aread(attr.get(), H5T_NATIVE_INT64, &value) < 0) {
       fail(file_, label(name), "cannot be read");
+    }
     return value;
   }
 
@@ -185,6 +218,16 @@ class AttributeReader {
     if (!attr) fail(file_, label(name), "cannot be opened");
     return attr;
   }
+  void check_single_value(hid_t attr, const char* name, const char* expected) const {
+    Hid space(H5Aget_space(attr));
+    const H5S_class_t kind = H5Sget_simple_extent_type(space.get());
+    if ((kind != H5S_SCALAR && kind != H5S_SIMPLE) ||
+        H5Sget_simple_extent_npoints(space.get()) != 1) {
+      fail(file_, label(name),
+           "holds " + std::to_string(H5Sget_simple_extent_npoints(space.get())) +
+               " values, expected " + expected);
+    }
+  }
   std::string label(const char* name) const {
     return (where_.empty() ? std::string("root") : where_) + " attribute " + name;
   }
@@ -192,11 +235,12 @@ class AttributeReader {
   hid_t object_;
   std::string file_;
   std::string where_;
+  std::uintmax_t file_bytes_;
 };
 
 RawMetadata read_root_attributes(hid_t file, const std::string& file_label,
-                                 const fs::path& metadata_path) {
-  AttributeReader attrs(file, file_label, "");
+                                 const fs::path& metadata_path, std::uintmax_t file_bytes) {
+  AttributeReader attrs(file, file_label, "", file_bytes);
   RawMetadata raw;
   raw.origin = file_label;
   auto obs = attrs.string("observation_space");
@@ -234,7 +278,8 @@ std::optional<std::int64_t> episode_index(const std::string& name) {
 // Root links named episode_<i>, in numeric order: HDF5 lists links by name, which would put
 // episode_10 before episode_2.
 std::vector<std::pair<std::int64_t, std::string>> list_episodes(hid_t file,
-                                                                const std::string& file_label) {
+                                                                const std::string& file_label,
+                                                                std::uintmax_t file_bytes) {
   H5G_info_t info;
   if (H5Gget_info(file, &info) < 0) fail(file_label, "", "its root group cannot be listed");
   std::vector<std::pair<std::int64_t, std::string>> episodes;
@@ -242,9 +287,14 @@ std::vector<std::pair<std::int64_t, std::string>> list_episodes(hid_t file,
     const ssize_t length =
         H5Lget_name_by_idx(file, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
     if (length < 0) fail(file_label, "", "a root link name cannot be read");
+    if (static_cast<std::uintmax_t>(length) > file_bytes) {
+      fail(file_label, "", "a root link claims a name longer than the file (is it corrupt?)");
+    }
     std::string name(static_cast<std::size_t>(length) + 1, '\0');
-    H5Lget_name_by_idx(file, ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), name.size(),
-                       H5P_DEFAULT);
+    if (H5Lget_name_by_idx(file, ".", H5_INDEX_NAME, H5_ITER_INC, i, name.data(), name.size(),
+                           H5P_DEFAULT) != length) {
+      fail(file_label, "", "a root link name cannot be read");
+    }
     name.resize(static_cast<std::size_t>(length));
     if (auto index = episode_index(name)) episodes.emplace_back(*index, name);
   }
@@ -258,62 +308,73 @@ std::vector<std::pair<std::int64_t, std::string>> list_episodes(hid_t file,
   return episodes;
 }
 
+// Opens the object a link of `parent` names, refusing soft and external links: an external
+// link names another file (which could be a FIFO or a device, or some other user's data) and
+// a soft link another path of this one, so only hard links, the form h5py writes, are read.
+Hid open_hard_link(hid_t parent, const std::string& name, const std::string& file_label,
+                   const std::string& where) {
+  H5L_info_t link{};
+  if (H5Lget_info(parent, name.c_str(), &link, H5P_DEFAULT) < 0) {
+    fail(file_label, where, "cannot be opened (its link is unreadable; is the file corrupt?)");
+  }
+  if (link.type != H5L_TYPE_HARD) {
+    fail(file_label, where,
+         std::string("is ") +
+             (link.type == H5L_TYPE_SOFT       ? "a soft link"
+              : link.type == H5L_TYPE_EXTERNAL ? "an external link to another file"
+                                               : "a user-defined link") +
+             "; gladius reads only groups and datasets stored in the file itself");
+  }
+  Hid object(H5Oopen(parent, name.c_str(), H5P_DEFAULT));
+  if (!object) fail(file_label, where, "cannot be opened");
+  return object;
+}
+
 // One dataset of an episode group, opened and described.
 struct Field {
   Hid dataset;
   Hid type;
   std::vector<hsize_t> dims;
-  std::string where;  // "episode_3/actions"
+  std::uintmax_t elements = 0;  // product of dims
+  std::string where;            // "episode_3/actions"
   H5T_class_t type_class = H5T_NO_CLASS;
   std::string dtype;
 };
 
+// What the datasets of one field may be, checked before their shapes and values.
+enum class FieldKind { kObservations, kActions, kRewards, kFlags };
+
+// Observations outside the Box bounds: counted over the whole file and reported once as a
+// warning naming the first, since Minari itself does not enforce the bounds.
+struct BoundsTally {
+  std::uintmax_t outside = 0;
+  std::string first;
+};
+
 class EpisodeReader {
  public:
-  EpisodeReader(std::string file_label, int obs_dim, int num_actions)
-      : file_(std::move(file_label)), obs_dim_(obs_dim), num_actions_(num_actions) {}
+  EpisodeReader(std::string file_label, const data_detail::BoxSpace& box, int num_actions,
+                std::uintmax_t file_bytes)
+      : file_(std::move(file_label)),
+        box_(box),
+        obs_dim_(box.dim),
+        num_actions_(num_actions),
+        file_bytes_(file_bytes),
+        budget_(file_bytes) {}
 
-  Episode read(hid_t file, const std::string& name) const {
-    Hid group(H5Oopen(file, name.c_str(), H5P_DEFAULT));
-    if (!group) fail(file_, name, "cannot be opened");
+  Episode read(hid_t file, const std::string& name) {
+    Hid group = open_hard_link(file, name, file_, name);
     if (H5Iget_type(group.get()) != H5I_GROUP) {
       fail(file_, name, "is not a group; a Minari episode is a group of datasets");
     }
-    Field obs = open(group.get(), name, "observations");
-    Field act = open(group.get(), name, "actions");
-    Field rew = open(group.get(), name, "rewards");
-    Field term = open(group.get(), name, "terminations");
-    Field trunc = open(group.get(), name, "truncations");
-
-    check_observation_layout(obs);
-    if (act.type_class != H5T_INTEGER) {
-      fail(file_, act.where,
-           "has dtype " + act.dtype +
-               "; Discrete actions must be integers "
-               "(Minari writes int64)");
-    }
-    if (rew.type_class != H5T_FLOAT && rew.type_class != H5T_INTEGER) {
-      fail(file_, rew.where, "has dtype " + rew.dtype + "; rewards must be numbers (float64)");
-    }
-    for (const Field* flag : {&term, &trunc}) {
-      if (!data_detail::is_h5py_bool(flag->type.get()) && flag->type_class != H5T_INTEGER) {
-        fail(file_, flag->where,
-             "has dtype " + flag->dtype +
-                 "; flags must be bool (h5py's "
-                 "FALSE/TRUE enum) or 0/1 integers");
-      }
-    }
-    for (const Field* f : {&act, &rew, &term, &trunc}) {
-      if (f->dims.size() != 1) {
-        fail(file_, f->where,
-             "has shape " + shape_string(f->dims) +
-                 ", expected (T,): one "
-                 "entry per step");
-      }
-    }
+    Field obs = open(group.get(), name, "observations", FieldKind::kObservations);
+    Field act = open(group.get(), name, "actions", FieldKind::kActions);
+    Field rew = open(group.get(), name, "rewards", FieldKind::kRewards);
+    Field term = open(group.get(), name, "terminations", FieldKind::kFlags);
+    Field trunc = open(group.get(), name, "truncations", FieldKind::kFlags);
 
     const hsize_t steps = act.dims[0];
-    if (obs.dims[0] != steps + 1) {
+    if (obs.dims[0] - 1 != steps || obs.dims[0] == 0) {
       fail(file_, obs.where,
            "has " + std::to_string(obs.dims[0]) + " rows but actions has " + std::to_string(steps) +
                "; Minari stores T + 1 = " + std::to_string(steps + 1) + " observations for T = " +
@@ -326,7 +387,8 @@ class EpisodeReader {
                  std::to_string(steps) + "; both hold one entry per step");
       }
     }
-    if (auto total = AttributeReader(group.get(), file_, name).integer("total_steps")) {
+    if (auto total =
+            AttributeReader(group.get(), file_, name, file_bytes_).integer("total_steps")) {
       if (*total != static_cast<std::int64_t>(steps)) {
         fail(
             file_, name + " attribute total_steps",
@@ -340,11 +402,14 @@ class EpisodeReader {
     ep.rewards = read_rewards(rew);
     ep.terminations = read_flags(term);
     ep.truncations = read_flags(trunc);
+    check_episode_end(name, term, trunc, ep);
     return ep;
   }
 
+  const BoundsTally& bounds() const { return bounds_; }
+
  private:
-  Field open(hid_t group, const std::string& episode, const char* name) const {
+  Field open(hid_t group, const std::string& episode, const char* name, FieldKind kind) {
     Field f;
     f.where = episode + "/" + name;
     if (H5Lexists(group, name, H5P_DEFAULT) <= 0) {
@@ -352,35 +417,97 @@ class EpisodeReader {
            "is missing; a Minari episode needs observations, actions, rewards, "
            "terminations and truncations");
     }
-    f.dataset = Hid(H5Oopen(group, name, H5P_DEFAULT));
-    if (!f.dataset) fail(file_, f.where, "cannot be opened");
+    f.dataset = open_hard_link(group, name, file_, f.where);
     if (H5Iget_type(f.dataset.get()) != H5I_DATASET) {
       fail(file_, f.where,
            "is a group, not an array (a Dict or Tuple space?); gladius reads a "
            "Box observation space and a Discrete action space");
     }
     f.type = Hid(H5Dget_type(f.dataset.get()));
+    if (!f.type) fail(file_, f.where, "has an unreadable datatype (is the file corrupt?)");
     f.type_class = H5Tget_class(f.type.get());
     f.dtype = data_detail::hdf5_type_name(f.type.get());
+    check_type(f, kind);
+
     Hid space(H5Dget_space(f.dataset.get()));
+    if (!space) fail(file_, f.where, "has an unreadable shape (is the file corrupt?)");
     const int rank = H5Sget_simple_extent_ndims(space.get());
     if (rank < 0) fail(file_, f.where, "has an unreadable shape");
     f.dims.resize(static_cast<std::size_t>(rank));
-    H5Sget_simple_extent_dims(space.get(), f.dims.data(), nullptr);
+    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), f.dims.data(), nullptr) != rank) {
+      fail(file_, f.where, "has an unreadable shape");
+    }
+    if (H5Sget_simple_extent_type(space.get()) != H5S_SIMPLE) f.dims.clear();
+    check_shape(f, kind);
+
+    // Every allocation below is this many elements (at most 8 bytes each in memory), so the
+    // budget decides here, before anything is allocated, whether the file can hold them.
+    std::uintmax_t bytes = H5Tget_size(f.type.get());
+    f.elements = 1;
+    for (hsize_t d : f.dims) {
+      if (__builtin_mul_overflow(f.elements, d, &f.elements) ||
+          __builtin_mul_overflow(bytes, d, &bytes)) {
+        fail(file_, f.where,
+             "has shape " + shape_string(f.dims) + ", more elements than any file can hold");
+      }
+    }
+    const std::string refusal = budget_.admit(f.dataset.get(), bytes);
+    if (!refusal.empty()) {
+      fail(file_, f.where,
+           "has shape " + shape_string(f.dims) + " (" + f.dtype + ") but " + refusal);
+    }
     return f;
   }
 
-  void check_observation_layout(const Field& obs) const {
-    const std::size_t bytes = H5Tget_size(obs.type.get());
-    if (obs.type_class != H5T_FLOAT || (bytes != 4 && bytes != 8)) {
-      fail(file_, obs.where,
-           "has dtype " + obs.dtype +
-               "; gladius reads float32 or float64 "
-               "observations (a Box space)");
+  void check_type(const Field& f, FieldKind kind) const {
+    switch (kind) {
+      case FieldKind::kObservations:
+        if (!data_detail::is_standard_float(f.type.get())) {
+          fail(file_, f.where,
+               "has dtype " + f.dtype +
+                   "; gladius reads float32 or float64 "
+                   "observations (a Box space)");
+        }
+        return;
+      case FieldKind::kActions:
+        if (!data_detail::is_standard_integer(f.type.get())) {
+          fail(file_, f.where,
+               "has dtype " + f.dtype +
+                   "; Discrete actions must be integers "
+                   "(Minari writes int64)");
+        }
+        return;
+      case FieldKind::kRewards:
+        if (!data_detail::is_standard_float(f.type.get()) &&
+            !data_detail::is_standard_integer(f.type.get())) {
+          fail(file_, f.where, "has dtype " + f.dtype + "; rewards must be numbers (float64)");
+        }
+        return;
+      case FieldKind::kFlags:
+        if (!data_detail::is_h5py_bool(f.type.get()) &&
+            !data_detail::is_standard_integer(f.type.get())) {
+          fail(file_, f.where,
+               "has dtype " + f.dtype +
+                   "; flags must be bool (h5py's "
+                   "FALSE/TRUE enum) or 0/1 integers");
+        }
+        return;
     }
-    if (obs.dims.size() != 2 || obs.dims[1] != static_cast<hsize_t>(obs_dim_)) {
-      fail(file_, obs.where,
-           "has shape " + shape_string(obs.dims) +
+  }
+
+  void check_shape(const Field& f, FieldKind kind) const {
+    if (kind != FieldKind::kObservations) {
+      if (f.dims.size() != 1) {
+        fail(file_, f.where,
+             "has shape " + shape_string(f.dims) +
+                 ", expected (T,): one "
+                 "entry per step");
+      }
+      return;
+    }
+    if (f.dims.size() != 2 || f.dims[1] != static_cast<hsize_t>(obs_dim_)) {
+      fail(file_, f.where,
+           "has shape " + shape_string(f.dims) +
                " but the observation space "
                "is Box shape [" +
                std::to_string(obs_dim_) +
@@ -392,10 +519,12 @@ class EpisodeReader {
 
   template <class T>
   std::vector<T> read_as(const Field& f, hid_t memory_type) const {
-    std::size_t count = 1;
-    for (hsize_t d : f.dims) count *= static_cast<std::size_t>(d);
-    std::vector<T> values(count);
-    if (count > 0 &&
+    if (H5Tget_size(memory_type) != sizeof(T)) {
+      throw std::logic_error("load_minari: memory type of " + f.where + " is not " +
+                             std::to_string(sizeof(T)) + " bytes");
+    }
+    std::vector<T> values(static_cast<std::size_t>(f.elements));
+    if (!values.empty() &&
         H5Dread(f.dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0) {
       fail(file_, f.where, "cannot be read (" + f.dtype + " data; is the file truncated?)");
     }
@@ -407,43 +536,70 @@ class EpisodeReader {
     return f.where + " row " + std::to_string(i / d) + " column " + std::to_string(i % d);
   }
 
-  std::vector<float> read_observations(const Field& obs) const {
+  std::vector<float> read_observations(const Field& obs) {
+    std::vector<float> values;
     if (H5Tget_size(obs.type.get()) == 4) {
-      std::vector<float> values = read_as<float>(obs, H5T_NATIVE_FLOAT);
+      values = read_as<float>(obs, H5T_NATIVE_FLOAT);
       for (std::size_t i = 0; i < values.size(); ++i) {
         if (!std::isfinite(values[i])) {
           fail(file_, cell(obs, i),
                "value " + value_string(values[i]) + " is not finite; observations must be finite");
         }
       }
-      return values;
-    }
-    const std::vector<double> wide = read_as<double>(obs, H5T_NATIVE_DOUBLE);
-    std::vector<float> values(wide.size());
-    for (std::size_t i = 0; i < wide.size(); ++i) {
-      if (!std::isfinite(wide[i])) {
-        fail(file_, cell(obs, i),
-             "value " + value_string(wide[i]) + " is not finite; observations must be finite");
+    } else {
+      const std::vector<double> wide = read_as<double>(obs, H5T_NATIVE_DOUBLE);
+      values.resize(wide.size());
+      for (std::size_t i = 0; i < wide.size(); ++i) {
+        if (!std::isfinite(wide[i])) {
+          fail(file_, cell(obs, i),
+               "value " + value_string(wide[i]) + " is not finite; observations must be finite");
+        }
+        values[i] = static_cast<float>(wide[i]);
+        if (!std::isfinite(values[i])) {
+          fail(file_, cell(obs, i),
+               "float64 value " + value_string(wide[i]) +
+                   " does not fit float32, which gladius trains in");
+        }
       }
-      values[i] = static_cast<float>(wide[i]);
-      if (!std::isfinite(values[i])) {
-        fail(file_, cell(obs, i),
-             "float64 value " + value_string(wide[i]) +
-                 " does not fit float32, which gladius trains in");
-      }
     }
+    tally_bounds(obs, values);
     return values;
   }
 
-  std::vector<std::int64_t> read_actions(const Field& act) const {
-    std::vector<std::int64_t> values = read_as<std::int64_t>(act, H5T_NATIVE_INT64);
+  void tally_bounds(const Field& obs, const std::vector<float>& values) {
+    const auto d = static_cast<std::size_t>(obs_dim_);
     for (std::size_t i = 0; i < values.size(); ++i) {
-      if (values[i] < 0 || values[i] >= num_actions_) {
-        const std::string n = std::to_string(num_actions_);
-        fail(file_, act.where + " row " + std::to_string(i),
-             "action " + std::to_string(values[i]) + " is outside [0, " + n +
-                 ") (the action space is Discrete(" + n + "))");
+      const double low = box_.low[i % d], high = box_.high[i % d];
+      const double v = values[i];
+      if (v >= low && v <= high) continue;
+      if (bounds_.outside++ == 0) {
+        bounds_.first = cell(obs, i) + ": value " + value_string(v) +
+                        " is outside the observation space's bounds [" + value_string(low) + ", " +
+                        value_string(high) + "]";
       }
+    }
+  }
+
+  std::vector<std::int64_t> read_actions(const Field& act) const {
+    const std::string n = std::to_string(num_actions_);
+    auto refuse = [&](std::size_t row, const std::string& value) {
+      fail(file_, act.where + " row " + std::to_string(row),
+           "action " + value + " is outside [0, " + n + ") (the action space is Discrete(" + n +
+               "))");
+    };
+    std::vector<std::int64_t> values;
+    if (H5Tget_sign(act.type.get()) == H5T_SGN_NONE && H5Tget_size(act.type.get()) == 8) {
+      // HDF5 would clip uint64 values above INT64_MAX to INT64_MAX: compare them unconverted.
+      const std::vector<std::uint64_t> wide = read_as<std::uint64_t>(act, H5T_NATIVE_UINT64);
+      for (std::size_t i = 0; i < wide.size(); ++i) {
+        if (wide[i] >= static_cast<std::uint64_t>(num_actions_)) refuse(i, std::to_string(wide[i]));
+        values.push_back(static_cast<std::int64_t>(wide[i]));
+      }
+      return values;
+    }
+    values = read_as<std::int64_t>(act, H5T_NATIVE_INT64);
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (values[i] < 0 || values[i] >= num_actions_) refuse(i, std::to_string(values[i]));
     }
     return values;
   }
@@ -465,36 +621,78 @@ class EpisodeReader {
   }
 
   std::vector<std::uint8_t> read_flags(const Field& flag) const {
-    std::vector<std::int64_t> values;
+    auto refuse = [&](std::size_t row, const std::string& value) {
+      fail(file_, flag.where + " row " + std::to_string(row),
+           "value " + value + " is not a bool (0 or 1)");
+    };
+    std::vector<std::uint8_t> out;
     if (flag.type_class == H5T_ENUM) {
-      // HDF5 converts enums only to enums, so read the bytes under the enum's own native type.
-      Hid native(H5Tget_native_type(flag.type.get(), H5T_DIR_DEFAULT));
-      const std::vector<std::int8_t> raw = read_as<std::int8_t>(flag, native.get());
-      values.assign(raw.begin(), raw.end());
-    } else {
-      values = read_as<std::int64_t>(flag, H5T_NATIVE_INT64);
-    }
-    std::vector<std::uint8_t> out(values.size());
-    for (std::size_t i = 0; i < values.size(); ++i) {
-      if (values[i] != 0 && values[i] != 1) {
-        fail(file_, flag.where + " row " + std::to_string(i),
-             "value " + std::to_string(values[i]) + " is not a bool (0 or 1)");
+      // The enum was checked to be h5py's 1-byte FALSE = 0 / TRUE = 1, so reading it under its
+      // own type copies the stored bytes without conversion: 0 and 1 are the members, anything
+      // else is a byte no member names.
+      out = read_as<std::uint8_t>(flag, flag.type.get());
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        if (out[i] > 1) refuse(i, std::to_string(static_cast<std::int8_t>(out[i])));
       }
-      out[i] = static_cast<std::uint8_t>(values[i]);
+    } else if (H5Tget_sign(flag.type.get()) == H5T_SGN_NONE) {
+      const std::vector<std::uint64_t> wide = read_as<std::uint64_t>(flag, H5T_NATIVE_UINT64);
+      for (std::size_t i = 0; i < wide.size(); ++i) {
+        if (wide[i] > 1) refuse(i, std::to_string(wide[i]));
+        out.push_back(static_cast<std::uint8_t>(wide[i]));
+      }
+    } else {
+      const std::vector<std::int64_t> wide = read_as<std::int64_t>(flag, H5T_NATIVE_INT64);
+      for (std::size_t i = 0; i < wide.size(); ++i) {
+        if (wide[i] != 0 && wide[i] != 1) refuse(i, std::to_string(wide[i]));
+        out.push_back(static_cast<std::uint8_t>(wide[i]));
+      }
     }
     return out;
   }
 
+  // A Minari episode ends where the environment said done: terminated or truncated (both,
+  // when a time limit falls on a terminal step) on its last step and on no step before it. A
+  // flag inside an episode means episodes were concatenated; none at the end, that the
+  // episode was cut short. Either would make the trainer bootstrap across episode bounds.
+  void check_episode_end(const std::string& name, const Field& term, const Field& trunc,
+                         const Episode& ep) const {
+    const std::size_t steps = ep.actions.size();
+    for (std::size_t t = 0; t + 1 < steps; ++t) {
+      for (const auto& [field, flags] :
+           {std::pair{&term, &ep.terminations}, std::pair{&trunc, &ep.truncations}}) {
+        if ((*flags)[t] != 0) {
+          fail(file_, field->where + " row " + std::to_string(t),
+               "ends the episode " + std::to_string(steps - 1 - t) +
+                   " step(s) before its last; an episode may end (terminations or "
+                   "truncations 1) only on its last step, row " +
+                   std::to_string(steps - 1));
+        }
+      }
+    }
+    if (steps > 0 && ep.terminations.back() == 0 && ep.truncations.back() == 0) {
+      fail(file_, name,
+           "its last step (row " + std::to_string(steps - 1) +
+               ") is neither terminal nor truncated; every Minari episode ends with "
+               "terminations or truncations 1 (was the episode cut short? set truncations 1 "
+               "on its last step)");
+    }
+  }
+
   std::string file_;
+  const data_detail::BoxSpace& box_;
   int obs_dim_;
   int num_actions_;
+  std::uintmax_t file_bytes_;
+  StorageBudget budget_;
+  BoundsTally bounds_;
 };
 
-}  // namespace
-
-Dataset load_minari(const fs::path& path, MinariMetadata* metadata) {
+Dataset load_minari_checked(const fs::path& path, MinariMetadata* metadata) {
   const Location where = locate(path);
   const std::string file_label = where.hdf5.string();
+  // Refused by name before HDF5 sees it: HDF5 would block on a FIFO and call an unreadable
+  // file "not an HDF5 file".
+  const std::uintmax_t file_bytes = check_input_file(where.hdf5, "Minari dataset file");
   const Hdf5ErrorSilencer quiet;
 
   if (H5Fis_hdf5(where.hdf5.c_str()) <= 0) {
@@ -504,15 +702,16 @@ Dataset load_minari(const fs::path& path, MinariMetadata* metadata) {
   if (!file) fail(file_label, "", "cannot be opened (is it truncated or still being written?)");
 
   std::error_code ec;
-  const RawMetadata raw = fs::is_regular_file(where.metadata, ec)
-                              ? read_metadata_json(where.metadata)
-                              : read_root_attributes(file.get(), file_label, where.metadata);
+  const RawMetadata raw =
+      fs::exists(where.metadata, ec)
+          ? read_metadata_json(where.metadata)
+          : read_root_attributes(file.get(), file_label, where.metadata, file_bytes);
   const data_detail::BoxSpace box =
       data_detail::parse_box_space(raw.observation_space, raw.origin + ": observation_space");
   const int num_actions =
       data_detail::parse_discrete_space(raw.action_space, raw.origin + ": action_space");
 
-  const auto names = list_episodes(file.get(), file_label);
+  const auto names = list_episodes(file.get(), file_label, file_bytes);
   if (names.empty()) {
     fail(file_label, "", "holds no episodes (no episode_<i> groups); there is nothing to train on");
   }
@@ -522,7 +721,7 @@ Dataset load_minari(const fs::path& path, MinariMetadata* metadata) {
              std::to_string(names.size()) + " episodes; the dataset is incomplete or mixed up");
   }
 
-  const EpisodeReader reader(file_label, box.dim, num_actions);
+  EpisodeReader reader(file_label, box, num_actions, file_bytes);
   std::vector<Episode> episodes;
   episodes.reserve(names.size());
   std::int64_t steps = 0;
@@ -562,9 +761,32 @@ Dataset load_minari(const fs::path& path, MinariMetadata* metadata) {
     m.mean_episode_return = return_sum / static_cast<double>(episodes.size());
     m.obs_low = box.low;
     m.obs_high = box.high;
+    const BoundsTally& outside = reader.bounds();
+    if (outside.outside > 0) {
+      m.warnings.push_back(file_label + ": " + outside.first + " (" +
+                           std::to_string(outside.outside) +
+                           " observation value(s) lie outside the bounds; training uses them as "
+                           "they are)");
+    }
     *metadata = std::move(m);
   }
   return data;
+}
+
+}  // namespace
+
+Dataset load_minari(const fs::path& path, MinariMetadata* metadata) {
+  try {
+    return load_minari_checked(path, metadata);
+  } catch (const std::bad_alloc&) {
+    // Sizes were checked against the file before allocating; what is left is a dataset that
+    // is genuinely larger than this machine's memory.
+    throw std::runtime_error(path.string() +
+                             ": the dataset does not fit in memory (out of memory while "
+                             "loading it)");
+  } catch (const std::length_error&) {
+    throw std::runtime_error(path.string() + ": the dataset does not fit in memory");
+  }
 }
 
 }  // namespace gladius

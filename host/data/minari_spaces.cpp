@@ -9,6 +9,8 @@
 #include <string_view>
 #include <vector>
 
+#include "host/core/json_fields.hpp"
+
 namespace gladius::data_detail {
 namespace {
 
@@ -35,7 +37,7 @@ std::int64_t json_integer(const json& value, const std::string& origin) {
       return static_cast<std::int64_t>(d);
     }
   }
-  fail(origin, "expected an integer, found " + value.dump());
+  fail(origin, "expected an integer, found " + json_excerpt(value));
 }
 
 std::vector<double> box_bound(const json& space, const char* key, int dim, double unbounded,
@@ -97,10 +99,19 @@ json parse_python_json(const std::string& text, const std::string& origin) {
     }
   }
   try {
-    return json::parse(rewritten);
+    return parse_json_within_depth(rewritten, kMaxJsonDepth);
   } catch (const json::parse_error& e) {
     fail(origin, std::string("is not valid JSON (") + e.what() + ")");
+  } catch (const std::invalid_argument& e) {
+    fail(origin, std::string(e.what()) + "; Minari's metadata is never that deep");
   }
+}
+
+std::string json_excerpt(const json& value) {
+  constexpr std::size_t kShown = 80;
+  std::string text = value.dump();
+  if (text.size() > kShown) text = text.substr(0, kShown) + "...";
+  return text;
 }
 
 double json_number(const json& value, const std::string& origin) {
@@ -111,7 +122,7 @@ double json_number(const json& value, const std::string& origin) {
     if (s == "Infinity") return std::numeric_limits<double>::infinity();
     if (s == "-Infinity") return -std::numeric_limits<double>::infinity();
   }
-  fail(origin, "expected a number, found " + value.dump());
+  fail(origin, "expected a number, found " + json_excerpt(value));
 }
 
 std::string python_float_repr(double value) {
@@ -162,7 +173,7 @@ BoxSpace parse_box_space(const std::string& serialized, const std::string& origi
   }
   const json& shape = space["shape"];
   if (shape.size() != 1) {
-    fail(origin, "Box shape " + shape.dump() +
+    fail(origin, "Box shape " + json_excerpt(shape) +
                      " is not 1-D; gladius needs flat vector observations (shape [obs_dim])");
   }
   const std::int64_t dim = json_integer(shape[0], origin + " shape");

@@ -13,8 +13,14 @@ namespace gladius::data_detail {
 // Parses JSON written by Python, which spells non-finite floats as the bare tokens NaN,
 // Infinity and -Infinity (outside strings). nlohmann rejects those, so they are rewritten to the
 // strings "NaN", "Infinity", "-Infinity" first; json_number() reads them back as doubles.
-// Throws std::runtime_error "<origin>: ..." on malformed text.
+// Throws std::runtime_error "<origin>: ..." on malformed text and on nesting deeper than
+// kMaxJsonDepth (Minari's metadata nests three levels; printing or copying a 50 000-deep value
+// would recurse that deep).
 nlohmann::json parse_python_json(const std::string& text, const std::string& origin);
+inline constexpr int kMaxJsonDepth = 64;
+
+// A JSON value as text for an error message, cut to a readable length.
+std::string json_excerpt(const nlohmann::json& value);
 
 // A JSON number, or one of the strings parse_python_json() leaves for non-finite values.
 // Throws std::runtime_error "<origin>: ..." otherwise.

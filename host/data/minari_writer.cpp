@@ -16,6 +16,7 @@
 
 #include "gladius/dataset.hpp"
 #include "host/data/hdf5_handle.hpp"
+#include "host/data/hdf5_types.hpp"
 #include "host/data/minari_spaces.hpp"
 
 namespace gladius {
@@ -102,6 +103,13 @@ void check_episodes(const std::vector<Episode>& episodes, const MinariMetadata& 
       }
       if (ep.terminations[i] > 1 || ep.truncations[i] > 1) {
         fail(where + "row " + std::to_string(i) + ": terminations/truncations must be 0 or 1");
+      }
+      const bool ends = ep.terminations[i] != 0 || ep.truncations[i] != 0;
+      if (ends != (i + 1 == t)) {
+        fail(where + "row " + std::to_string(i) +
+             (ends ? ": terminations/truncations end the episode before its last step"
+                   : ": the last step is neither terminal nor truncated; an episode ends with "
+                     "one of them set"));
       }
     }
     steps += ep.length();

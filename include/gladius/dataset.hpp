@@ -50,12 +50,16 @@ struct MinariMetadata {
   // unbounded). Empty when writing means unbounded, as for CartPole's velocities.
   std::vector<double> obs_low;
   std::vector<double> obs_high;
+  // What load_minari noticed but did not refuse, one sentence each naming the file (e.g.
+  // observations outside obs_low/obs_high, which Minari does not enforce). Not written.
+  std::vector<std::string> warnings;
 };
 
 // Reads a Minari dataset. `path` is the dataset folder, its data/ folder, or main_data.hdf5
 // itself. Supports Minari 0.5 (data/metadata.json beside main_data.hdf5) and 0.4 (metadata in
-// the HDF5 root attributes). Validates everything; throws std::runtime_error naming file, episode,
-// field and row on any defect.
+// the HDF5 root attributes). Validates everything before using it (datatypes, shapes against
+// the bytes the file stores, values, episode ends); throws std::runtime_error naming file,
+// episode, field and row on any defect, and never allocates more than the file can back.
 Dataset load_minari(const std::filesystem::path& path, MinariMetadata* metadata = nullptr);
 
 // Writes episodes in the Minari 0.5 layout under `dataset_dir` (data/main_data.hdf5 and
