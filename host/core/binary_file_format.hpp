@@ -4,11 +4,13 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "gladius/mlp.hpp"
+#include "host/core/json_fields.hpp"
 
 namespace gladius {
 
@@ -21,6 +23,10 @@ inline std::uint64_t fnv1a64(const char* data, std::size_t n) {
   return h;
 }
 
+// More hidden layers than any gladius network has (the kernels' activation cache is sized by
+// the sum of widths); a header claiming more is damaged.
+inline constexpr std::size_t kMaxHiddenLayers = 64;
+
 // Appends the bytes of a trivially copyable value.
 template <class T>
 void append_bytes(std::string& out, const T& value) {
@@ -31,12 +37,23 @@ inline nlohmann::json mlp_spec_to_json(const MlpSpec& s) {
   return {{"input_dim", s.input_dim}, {"hidden", s.hidden}, {"output_dim", s.output_dim}};
 }
 
-// Throws nlohmann::json::exception on missing keys, std::invalid_argument on a bad shape.
+// Throws std::invalid_argument naming the key on a missing, mistyped or out-of-range value
+// and on a shape MlpSpec::validate refuses.
 inline MlpSpec mlp_spec_from_json(const nlohmann::json& j) {
+  constexpr int kMaxDim = std::numeric_limits<int>::max();
   MlpSpec s;
-  s.input_dim = j.at("input_dim").get<int>();
-  s.hidden = j.at("hidden").get<std::vector<int>>();
-  s.output_dim = j.at("output_dim").get<int>();
+  s.input_dim = json_integer<int>(j, "input_dim", 1, kMaxDim);
+  const nlohmann::json& hidden = json_member(j, "hidden");
+  if (!hidden.is_array() || hidden.size() > kMaxHiddenLayers) {
+    throw std::invalid_argument("hidden must be a list of at most " +
+                                std::to_string(kMaxHiddenLayers) + " layer widths");
+  }
+  for (std::size_t i = 0; i < hidden.size(); ++i) {
+    const std::string key = "hidden[" + std::to_string(i) + "]";
+    s.hidden.push_back(
+        json_integer<int>(nlohmann::json{{key, hidden[i]}}, key, 1, MlpSpec::kMaxWidth));
+  }
+  s.output_dim = json_integer<int>(j, "output_dim", 1, kMaxDim);
   s.validate();
   return s;
 }

@@ -1,5 +1,12 @@
 #include "host/core/config_json.hpp"
 
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "host/core/json_fields.hpp"
+
 namespace gladius {
 
 nlohmann::json config_to_json(const OffGladiusConfig& c) {
@@ -24,24 +31,43 @@ nlohmann::json config_to_json(const OffGladiusConfig& c) {
 }
 
 OffGladiusConfig config_from_json(const nlohmann::json& j) {
+  constexpr auto kInt = std::numeric_limits<int>::max();
+  constexpr auto kInt64 = std::numeric_limits<std::int64_t>::max();
   OffGladiusConfig c;
-  c.gamma = j.at("gamma").get<float>();
-  c.batch = j.at("batch").get<int>();
-  c.xi_steps = j.at("xi_steps").get<int>();
-  c.iterations = j.at("iterations").get<std::int64_t>();
-  c.hidden = j.at("hidden").get<std::vector<int>>();
-  c.init_gain = j.at("init_gain").get<float>();
-  c.adam.beta1 = j.at("adam_beta1").get<float>();
-  c.adam.beta2 = j.at("adam_beta2").get<float>();
-  c.adam.eps = j.at("adam_eps").get<float>();
-  c.schedule = j.at("schedule").get<std::string>() == "inverse_time" ? StepSchedule::kInverseTime
-                                                                     : StepSchedule::kConstant;
-  c.schedule_c2 = j.at("schedule_c2").get<float>();
-  c.log_every = j.at("log_every").get<std::int64_t>();
+  c.gamma = json_float(j, "gamma");
+  c.batch = json_integer<int>(j, "batch", std::numeric_limits<int>::min(), kInt);
+  c.xi_steps = json_integer<int>(j, "xi_steps", std::numeric_limits<int>::min(), kInt);
+  c.iterations = json_integer<std::int64_t>(j, "iterations", -kInt64 - 1, kInt64);
+  const nlohmann::json& hidden = json_member(j, "hidden");
+  if (!hidden.is_array()) throw std::invalid_argument("hidden must be a list of layer widths");
+  c.hidden.clear();
+  for (std::size_t i = 0; i < hidden.size(); ++i) {
+    const std::string key = "hidden[" + std::to_string(i) + "]";
+    c.hidden.push_back(json_integer<int>(nlohmann::json{{key, hidden[i]}}, key, 1, kInt));
+  }
+  c.init_gain = json_float(j, "init_gain");
+  c.adam.beta1 = json_float(j, "adam_beta1");
+  c.adam.beta2 = json_float(j, "adam_beta2");
+  c.adam.eps = json_float(j, "adam_eps");
+  const std::string schedule = json_string(j, "schedule");
+  if (schedule != "constant" && schedule != "inverse_time") {
+    throw std::invalid_argument("schedule is '" + schedule +
+                                "', expected constant or inverse_time");
+  }
+  c.schedule = schedule == "inverse_time" ? StepSchedule::kInverseTime : StepSchedule::kConstant;
+  c.schedule_c2 = json_float(j, "schedule_c2");
+  c.log_every = json_integer<std::int64_t>(j, "log_every", -kInt64 - 1, kInt64);
+  const nlohmann::json& replicas = json_member(j, "replicas");
+  if (!replicas.is_array()) throw std::invalid_argument("replicas must be a list");
   c.replicas.clear();
-  for (const auto& r : j.at("replicas")) {
-    c.replicas.push_back(ReplicaConfig{r.at("seed").get<std::uint64_t>(), r.at("lr_q").get<float>(),
-                                       r.at("lr_xi").get<float>(), r.at("lambda").get<float>()});
+  for (const auto& entry : replicas) {
+    ReplicaConfig r;
+    r.seed =
+        json_integer<std::uint64_t>(entry, "seed", 0, std::numeric_limits<std::uint64_t>::max());
+    r.lr_q = json_float(entry, "lr_q");
+    r.lr_xi = json_float(entry, "lr_xi");
+    r.lambda = json_float(entry, "lambda");
+    c.replicas.push_back(r);
   }
   return c;
 }

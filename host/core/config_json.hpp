@@ -8,7 +8,8 @@
 namespace gladius {
 
 nlohmann::json config_to_json(const OffGladiusConfig& config);
-// Throws nlohmann::json::exception on missing or mistyped keys.
+// Throws std::invalid_argument naming the key on a missing or mistyped value and on one that
+// does not fit its field (the ranges are OffGladiusConfig::validate's, left to the caller).
 OffGladiusConfig config_from_json(const nlohmann::json& json);
 
 }  // namespace gladius

@@ -1,8 +1,8 @@
 // The PPO policy file: versioned header, parameters, checksum (layout in gladius/ppo.hpp).
 #include <cmath>
+#include <cstdint>
 #include <cstring>
-#include <fstream>
-#include <iterator>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -10,6 +10,8 @@
 #include "gladius/ppo.hpp"
 #include "host/core/atomic_file.hpp"
 #include "host/core/binary_file_format.hpp"
+#include "host/core/input_file.hpp"
+#include "host/core/json_fields.hpp"
 
 namespace gladius {
 namespace {
@@ -54,9 +56,8 @@ void save_ppo_policy(const std::filesystem::path& file, const PpoPolicyFile& p) 
 }
 
 PpoPolicyFile load_ppo_policy(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) fail(file, "cannot open the PPO policy (does it exist and is it readable?)");
-  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string data =
+      read_input_file(file, "PPO policy", std::numeric_limits<std::uintmax_t>::max());
   constexpr std::size_t kFixed = sizeof(kMagic) + sizeof(std::uint32_t) + sizeof(std::uint64_t);
   std::uint64_t stored = 0;
   if (data.size() < kFixed + sizeof(stored) ||
@@ -80,14 +81,17 @@ PpoPolicyFile load_ppo_policy(const std::filesystem::path& file) {
   PpoPolicyFile p;
   std::size_t policy_stride = 0, value_stride = 0;
   try {
-    const auto h = nlohmann::json::parse(data.substr(kFixed, header_size));
-    p.env_id = h.at("env_id").get<std::string>();
-    p.policy_spec = mlp_spec_from_json(h.at("policy_spec"));
-    p.value_spec = mlp_spec_from_json(h.at("value_spec"));
-    policy_stride = h.at("policy_stride").get<std::size_t>();
-    value_stride = h.at("value_stride").get<std::size_t>();
-    p.steps = h.at("steps").get<std::int64_t>();
-    p.episodes = h.at("episodes").get<std::int64_t>();
+    constexpr int kMaxHeaderDepth = 16;  // the header nests three levels
+    const auto h = parse_json_within_depth(data.substr(kFixed, header_size), kMaxHeaderDepth);
+    p.env_id = json_string(h, "env_id");
+    p.policy_spec = mlp_spec_from_json(json_member(h, "policy_spec"));
+    p.value_spec = mlp_spec_from_json(json_member(h, "value_spec"));
+    // Each at most the file's size, so the size check below cannot overflow.
+    policy_stride = json_integer<std::size_t>(h, "policy_stride", 1, data.size());
+    value_stride = json_integer<std::size_t>(h, "value_stride", 1, data.size());
+    constexpr auto kMax = std::numeric_limits<std::int64_t>::max();
+    p.steps = json_integer<std::int64_t>(h, "steps", 0, kMax);
+    p.episodes = json_integer<std::int64_t>(h, "episodes", 0, kMax);
     p.recent_mean_return = h.at("recent_mean_return").is_number()
                                ? h.at("recent_mean_return").get<double>()
                                : std::nan("");
@@ -113,6 +117,11 @@ PpoPolicyFile load_ppo_policy(const std::filesystem::path& file) {
   std::memcpy(p.policy_params.data(), floats, policy_stride * sizeof(float));
   std::memcpy(p.value_params.data(), floats + policy_stride * sizeof(float),
               value_stride * sizeof(float));
+  for (const auto* params : {&p.policy_params, &p.value_params}) {
+    for (float v : *params) {
+      if (!std::isfinite(v)) fail(file, "holds non-finite weights; the policy is damaged");
+    }
+  }
   return p;
 }
 
