@@ -1,12 +1,14 @@
-#include <cpptoml.h>
-
 #include <cmath>
-#include <set>
+#include <cstdint>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
+#include "gladius/mlp.hpp"
 #include "gladius/off_gladius_config.hpp"
+#include "host/core/toml_file.hpp"
+#include "host/core/toml_values.hpp"
 
 namespace gladius {
 namespace {
@@ -34,13 +36,21 @@ bool positive_finite(float x) {
 void OffGladiusConfig::validate() const {
   check(std::isfinite(gamma) && gamma >= 0 && gamma < 1, "gamma", str(gamma),
         "a discount in [0, 1)");
-  check(batch > 0, "batch", str(batch), "a positive batch size");
-  check(xi_steps >= 1, "xi_steps", str(xi_steps), "at least 1 ascent step per iteration");
-  check(iterations >= 0, "iterations", str(iterations), "a non-negative count");
+  check(batch > 0 && batch <= kMaxBatch, "batch", str(batch),
+        "a positive batch size of at most " + str(kMaxBatch));
+  check(xi_steps >= 1 && xi_steps <= kMaxXiSteps, "xi_steps", str(xi_steps),
+        "at least 1 ascent step per iteration, at most " + str(kMaxXiSteps));
+  // The iteration samples xi_steps + 1 batches as one block of rows, indexed with int.
+  const std::int64_t rows = (static_cast<std::int64_t>(xi_steps) + 1) * batch;
+  check(rows <= kMaxRowsPerIteration, "(xi_steps + 1) x batch", str(rows),
+        "at most " + str(kMaxRowsPerIteration) + " rows sampled per iteration");
+  check(iterations >= 0 && iterations <= kMaxIterations, "iterations", str(iterations),
+        "a non-negative count of at most " + str(kMaxIterations));
   check(log_every >= 1, "log_every", str(log_every), "a positive interval");
   check(positive_finite(init_gain), "init_gain", str(init_gain), "a positive gain");
   for (std::size_t i = 0; i < hidden.size(); ++i) {
-    check(hidden[i] > 0, "hidden[" + str(i) + "]", str(hidden[i]), "a positive width");
+    check(hidden[i] > 0 && hidden[i] <= MlpSpec::kMaxWidth, "hidden[" + str(i) + "]",
+          str(hidden[i]), "a positive width of at most " + str(MlpSpec::kMaxWidth));
   }
   check(adam.beta1 >= 0 && adam.beta1 < 1, "adam_beta1", str(adam.beta1), "a value in [0, 1)");
   check(adam.beta2 >= 0 && adam.beta2 < 1, "adam_beta2", str(adam.beta2), "a value in [0, 1)");
@@ -87,94 +97,128 @@ OffGladiusConfig OffGladiusConfig::paper_defaults(const std::string& env_id) {
 
 namespace {
 
-// Reads the keys of `table` that describe one replica into r; returns the keys it consumed.
-void read_replica(const cpptoml::table& table, ReplicaConfig& r, const std::string& where) {
-  if (auto v = table.get_as<int64_t>("seed")) {
-    if (*v < 0) throw std::invalid_argument(where + ": seed must be non-negative");
-    r.seed = static_cast<std::uint64_t>(*v);
+constexpr auto kInt64Max = std::numeric_limits<std::int64_t>::max();
+
+// One key of a config file and how it is read into what it sets. Adding a key is one entry
+// here (and its field and check in OffGladiusConfig); the unknown-key message lists them all.
+template <class Target>
+struct TomlKey {
+  const char* name;
+  void (*read)(const TomlTable& table, const char* key, Target& target);
+};
+
+// Top-level keys that are not per replica.
+const TomlKey<OffGladiusConfig> kConfigKeys[] = {
+    {"gamma", [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.gamma = t.real(k); }},
+    {"batch",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.batch = t.integer<int>(k, 1, OffGladiusConfig::kMaxBatch);
+     }},
+    {"xi_steps",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.xi_steps = t.integer<int>(k, 1, OffGladiusConfig::kMaxXiSteps);
+     }},
+    {"iterations",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.iterations = t.integer<std::int64_t>(k, 0, OffGladiusConfig::kMaxIterations);
+     }},
+    {"hidden",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.hidden = t.integer_list<int>(k, 1, MlpSpec::kMaxWidth,
+                                      "an array of integers, e.g. [128, 128] ([] for a linear "
+                                      "model)");
+     }},
+    {"init_gain",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.init_gain = t.real(k); }},
+    {"log_every",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.log_every = t.integer<std::int64_t>(k, 1, kInt64Max);
+     }},
+    {"schedule",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       const std::string s = t.string(k);
+       if (s != "constant" && s != "inverse_time") {
+         t.fail(k, "must be \"constant\" or \"inverse_time\", not \"" + s + "\"");
+       }
+       c.schedule = s == "constant" ? StepSchedule::kConstant : StepSchedule::kInverseTime;
+     }},
+    {"schedule_c2",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.schedule_c2 = t.real(k); }},
+    {"adam_beta1",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.adam.beta1 = t.real(k); }},
+    {"adam_beta2",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.adam.beta2 = t.real(k); }},
+    {"adam_eps",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.adam.eps = t.real(k); }},
+};
+
+// Per-replica keys: at the top level they are every replica's default, in a [[replica]] table
+// that replica's own value.
+const TomlKey<ReplicaConfig> kReplicaKeys[] = {
+    {"seed",
+     [](const TomlTable& t, const char* k, ReplicaConfig& r) {
+       r.seed = t.integer<std::uint64_t>(k, 0, static_cast<std::uint64_t>(kInt64Max));
+     }},
+    {"lr_q", [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.lr_q = t.real(k); }},
+    {"lr_xi", [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.lr_xi = t.real(k); }},
+    {"lambda", [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.lambda = t.real(k); }},
+};
+
+constexpr const char* kReplicaTables = "replica";
+
+template <class Target, std::size_t N>
+bool read_key(const TomlKey<Target> (&keys)[N], const TomlTable& table, const std::string& key,
+              Target& target) {
+  for (const TomlKey<Target>& k : keys) {
+    if (key == k.name) {
+      k.read(table, k.name, target);
+      return true;
+    }
   }
-  if (auto v = table.get_as<double>("lr_q")) r.lr_q = static_cast<float>(*v);
-  if (auto v = table.get_as<double>("lr_xi")) r.lr_xi = static_cast<float>(*v);
-  if (auto v = table.get_as<double>("lambda")) r.lambda = static_cast<float>(*v);
+  return false;
+}
+
+template <class Target, std::size_t N>
+std::string names_of(const TomlKey<Target> (&keys)[N]) {
+  std::string out;
+  for (const TomlKey<Target>& k : keys) out += std::string(out.empty() ? "" : ", ") + k.name;
+  return out;
+}
+
+// The keys of one [[replica]] table, over the top-level defaults.
+ReplicaConfig read_replica_table(const TomlTable& table, ReplicaConfig r) {
+  for (const auto& [key, value] : table.table()) {
+    if (!read_key(kReplicaKeys, table, key, r)) {
+      table.fail(key, "is unknown in a [[replica]] table (known: " + names_of(kReplicaKeys) + ")");
+    }
+  }
+  return r;
 }
 
 }  // namespace
 
 OffGladiusConfig load_config_toml(const std::filesystem::path& file, OffGladiusConfig base) {
   const std::string where = file.string();
-  std::shared_ptr<cpptoml::table> root;
-  try {
-    root = cpptoml::parse_file(where);
-  } catch (const cpptoml::parse_exception& e) {
-    throw std::invalid_argument(where + ": not valid TOML: " + e.what());
-  }
-  static const std::set<std::string> kKnown = {
-      "gamma",     "batch",    "xi_steps",    "iterations", "hidden",     "init_gain",
-      "log_every", "schedule", "schedule_c2", "adam_beta1", "adam_beta2", "adam_eps",
-      "seed",      "lr_q",     "lr_xi",       "lambda",     "replica"};
-  for (const auto& [key, value] : *root) {
-    if (!kKnown.count(key)) {
-      throw std::invalid_argument(where + ": unknown key '" + key +
-                                  "' (known: gamma, batch, xi_steps, iterations, hidden, "
-                                  "init_gain, log_every, schedule, schedule_c2, adam_beta1, "
-                                  "adam_beta2, adam_eps, seed, lr_q, lr_xi, lambda, [[replica]])");
-    }
-    const bool numeric = key != "hidden" && key != "schedule" && key != "replica";
-    if (numeric && !value->is_value()) {
-      throw std::invalid_argument(where + ": key '" + key + "' must be a number");
-    }
-  }
-  auto get_double = [&](const char* key, float& out) {
-    if (!root->contains(key)) return;
-    auto v = root->get_as<double>(key);
-    if (!v) throw std::invalid_argument(where + ": key '" + key + "' must be a number");
-    out = static_cast<float>(*v);
-  };
-  auto get_int = [&](const char* key, auto& out) {
-    if (!root->contains(key)) return;
-    auto v = root->get_as<int64_t>(key);
-    if (!v) throw std::invalid_argument(where + ": key '" + key + "' must be an integer");
-    out = static_cast<std::remove_reference_t<decltype(out)>>(*v);
-  };
-  get_double("gamma", base.gamma);
-  get_int("batch", base.batch);
-  get_int("xi_steps", base.xi_steps);
-  get_int("iterations", base.iterations);
-  get_int("log_every", base.log_every);
-  get_double("init_gain", base.init_gain);
-  get_double("schedule_c2", base.schedule_c2);
-  get_double("adam_beta1", base.adam.beta1);
-  get_double("adam_beta2", base.adam.beta2);
-  get_double("adam_eps", base.adam.eps);
-  if (root->contains("hidden")) {
-    auto widths = root->get_array_of<int64_t>("hidden");
-    if (!widths) {
-      throw std::invalid_argument(where +
-                                  ": key 'hidden' must be an array of integers, e.g. [128, 128]"
-                                  " ([] for a linear model)");
-    }
-    base.hidden.assign(widths->begin(), widths->end());
-  }
-  if (root->contains("schedule")) {
-    auto s = root->get_as<std::string>("schedule");
-    if (s && *s == "constant") {
-      base.schedule = StepSchedule::kConstant;
-    } else if (s && *s == "inverse_time") {
-      base.schedule = StepSchedule::kInverseTime;
-    } else {
-      throw std::invalid_argument(where +
-                                  ": key 'schedule' must be \"constant\" or \"inverse_time\"");
-    }
-  }
+  const TomlTable root(read_toml_file(file, "config file"), where);
   ReplicaConfig top = base.replicas.empty() ? ReplicaConfig{} : base.replicas.front();
-  read_replica(*root, top, where);
-  if (auto list = root->get_table_array("replica")) {
+  for (const auto& [key, value] : root.table()) {
+    if (key == kReplicaTables) continue;
+    if (!read_key(kConfigKeys, root, key, base) && !read_key(kReplicaKeys, root, key, top)) {
+      throw std::invalid_argument(where + ": unknown key '" + key +
+                                  "' (known: " + names_of(kConfigKeys) + ", " +
+                                  names_of(kReplicaKeys) + ", [[replica]])");
+    }
+  }
+  if (root.has(kReplicaTables)) {
+    const auto tables = root.table().get_table_array(kReplicaTables);
+    if (!tables) {
+      root.fail(kReplicaTables, "must be [[replica]] tables, found " + root.kind(kReplicaTables));
+    }
     base.replicas.clear();
-    int index = 0;
-    for (const auto& table : *list) {
-      ReplicaConfig r = top;
-      read_replica(*table, r, where + " [[replica]] " + std::to_string(index++));
-      base.replicas.push_back(r);
+    for (const auto& table : *tables) {
+      const TomlTable replica(table,
+                              where + " [[replica]] " + std::to_string(base.replicas.size()));
+      base.replicas.push_back(read_replica_table(replica, top));
     }
   } else {
     base.replicas = {top};

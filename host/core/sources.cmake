@@ -11,6 +11,7 @@ set(gladius_core_sources
   core/cql_trainer.cpp
   core/optidice_trainer.cpp
   core/atomic_file.cpp
+  core/toml_file.cpp
   core/input_file.cpp
   core/checkpoint.cpp
   core/tabular_mdp.cpp

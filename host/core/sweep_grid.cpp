@@ -1,7 +1,6 @@
 #include "host/core/sweep_grid.hpp"
 
-#include <cpptoml.h>
-
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <map>
@@ -10,7 +9,11 @@
 #include <tuple>
 
 #include "gladius/cql_trainer.hpp"
+#include "gladius/mlp.hpp"
+#include "gladius/off_gladius_config.hpp"
 #include "host/core/algo_defaults.hpp"
+#include "host/core/toml_file.hpp"
+#include "host/core/toml_values.hpp"
 
 namespace gladius {
 namespace {
@@ -19,48 +22,42 @@ namespace {
   throw std::invalid_argument(where + ": key '" + key + "' " + what);
 }
 
+// A grid expanding to more runs than this is a typo (seeds = 1000000000) rather than a plan:
+// refused before any run is built.
+constexpr std::uint64_t kMaxRuns = std::uint64_t{1} << 20;
+
 // A positive finite number or a non-empty list of them.
-std::vector<float> read_positive_list(const cpptoml::table& root, const std::string& key,
-                                      const std::string& where) {
-  std::vector<double> values;
-  if (auto one = root.get_as<double>(key)) {
-    values.push_back(*one);
-  } else if (auto list = root.get_array_of<double>(key)) {
-    values = *list;
-    if (values.empty()) fail(where, key, "is an empty list; give at least one value");
-  } else {
-    fail(where, key, "must be a positive number or a list of them, e.g. [3e-4, 1e-3]");
-  }
-  std::vector<float> out;
-  for (double v : values) {
-    if (!(v > 0) || !std::isfinite(v)) {
-      fail(where, key, "holds " + std::to_string(v) + "; every value must be positive and finite");
+std::vector<float> read_positive_list(const TomlTable& root, const std::string& key) {
+  const std::vector<float> out =
+      root.real_or_list(key, "a positive number or a list of them, e.g. [3e-4, 1e-3]");
+  for (float v : out) {
+    if (!(v > 0)) {
+      fail(root.where(), key,
+           "holds " + std::to_string(v) + "; every value must be positive and finite");
     }
-    out.push_back(static_cast<float>(v));
   }
   return out;
 }
 
-std::int64_t read_positive_int(const cpptoml::table& root, const std::string& key,
-                               const std::string& where) {
-  auto v = root.get_as<std::int64_t>(key);
-  if (!v) fail(where, key, "must be an integer");
-  if (*v < 1) fail(where, key, "must be at least 1 (got " + std::to_string(*v) + ")");
+std::int64_t read_positive_int(const TomlTable& root, const std::string& key) {
+  const auto v = root.table().get_as<std::int64_t>(key);
+  if (!v) fail(root.where(), key, "must be an integer, found " + root.kind(key));
+  if (*v < 1) fail(root.where(), key, "must be at least 1 (got " + std::to_string(*v) + ")");
   return *v;
 }
 
-int read_positive_int32(const cpptoml::table& root, const std::string& key,
-                        const std::string& where) {
-  const std::int64_t v = read_positive_int(root, key, where);
-  if (v > 1 << 30) fail(where, key, "is too large");
-  return static_cast<int>(v);
+int read_positive_int32(const TomlTable& root, const std::string& key, int max) {
+  (void)read_positive_int(root, key);  // the type and the lower bound, with their messages
+  return root.integer<int>(key, 1, max);
 }
 
-std::vector<std::string> read_algos(const cpptoml::table& root, const std::string& where) {
+std::vector<std::string> read_algos(const TomlTable& root) {
+  const std::string& where = root.where();
+  const cpptoml::table& table = root.table();
   std::vector<std::string> algos;
-  if (auto one = root.get_as<std::string>("algo")) {
+  if (auto one = table.get_as<std::string>("algo")) {
     algos.push_back(*one);
-  } else if (auto list = root.get_array_of<std::string>("algo")) {
+  } else if (auto list = table.get_array_of<std::string>("algo")) {
     algos = *list;
     if (algos.empty()) fail(where, "algo", "is an empty list; give at least one algorithm");
   } else {
@@ -76,12 +73,19 @@ std::vector<std::string> read_algos(const cpptoml::table& root, const std::strin
   return algos;
 }
 
-std::vector<std::uint64_t> read_seeds(const cpptoml::table& root, const std::string& where) {
+std::vector<std::uint64_t> read_seeds(const TomlTable& root) {
+  const std::string& where = root.where();
+  const cpptoml::table& table = root.table();
   std::vector<std::uint64_t> seeds;
-  if (auto count = root.get_as<std::int64_t>("seeds")) {
+  if (auto count = table.get_as<std::int64_t>("seeds")) {
     if (*count < 1) fail(where, "seeds", "must be at least 1 (a count) or a list of seeds");
+    if (static_cast<std::uint64_t>(*count) > kMaxRuns) {
+      fail(where, "seeds",
+           "= " + std::to_string(*count) + " is more seeds than a sweep may run (at most " +
+               std::to_string(kMaxRuns) + ")");
+    }
     for (std::int64_t s = 0; s < *count; ++s) seeds.push_back(static_cast<std::uint64_t>(s));
-  } else if (auto list = root.get_array_of<std::int64_t>("seeds")) {
+  } else if (auto list = table.get_array_of<std::int64_t>("seeds")) {
     if (list->empty()) fail(where, "seeds", "is an empty list; give at least one seed");
     std::set<std::int64_t> seen;
     for (std::int64_t s : *list) {
@@ -95,9 +99,9 @@ std::vector<std::uint64_t> read_seeds(const cpptoml::table& root, const std::str
   return seeds;
 }
 
-std::vector<SweepDataset> read_datasets(const cpptoml::table& root, const std::string& where,
-                                        const std::filesystem::path& base) {
-  auto tables = root.get_table_array("dataset");
+std::vector<SweepDataset> read_datasets(const TomlTable& root, const std::filesystem::path& base) {
+  const std::string& where = root.where();
+  auto tables = root.table().get_table_array("dataset");
   if (!tables) {
     fail(where, "dataset",
          "must be [[dataset]] tables, each with env = \"CartPole-v1\" (or \"none\") and path");
@@ -105,20 +109,23 @@ std::vector<SweepDataset> read_datasets(const cpptoml::table& root, const std::s
   std::vector<SweepDataset> out;
   std::set<std::string> labels;
   for (const auto& t : *tables) {
+    const TomlTable entry(t, where + " [[dataset]] " + std::to_string(out.size()));
     for (const auto& [key, value] : *t) {
       if (key != "env" && key != "path" && key != "name") {
         fail(where, "dataset." + key, "is unknown (a [[dataset]] has env, path and name)");
       }
     }
-    auto env = t->get_as<std::string>("env");
-    auto path = t->get_as<std::string>("path");
-    if (!env || env->empty()) fail(where, "dataset.env", "must be an environment id or \"none\"");
-    if (!path || path->empty()) fail(where, "dataset.path", "must be a Minari dataset's path");
+    if (!t->contains("env")) fail(where, "dataset.env", "must be an environment id or \"none\"");
+    if (!t->contains("path")) fail(where, "dataset.path", "must be a Minari dataset's path");
+    const std::string env = entry.string("env");
+    const std::string path = entry.string("path");
+    if (env.empty()) fail(where, "dataset.env", "must be an environment id or \"none\"");
+    if (path.empty()) fail(where, "dataset.path", "must be a Minari dataset's path");
     SweepDataset d;
-    d.env = *env;
-    const std::filesystem::path p = *path;
+    d.env = env;
+    const std::filesystem::path p = path;
     d.path = (p.is_relative() ? base / p : p).string();
-    d.label = t->get_as<std::string>("name").value_or(*env);
+    d.label = t->contains("name") ? entry.string("name") : env;
     if (d.label.empty() || d.label.find_first_of(",/\n") != std::string::npos) {
       fail(where, "dataset.name",
            "'" + d.label + "' must be non-empty without ',' '/' or newlines");
@@ -133,26 +140,28 @@ std::vector<SweepDataset> read_datasets(const cpptoml::table& root, const std::s
   return out;
 }
 
+// An upper bound of expand_sweep's run count (every list multiplied, whatever the algorithm
+// reads), computed without overflow.
+std::uint64_t most_runs(const SweepGrid& g) {
+  std::uint64_t runs = 1;
+  for (std::size_t n :
+       {g.datasets.size(), g.algos.size(), std::max<std::size_t>(g.cql_alpha.size(), 1),
+        std::max<std::size_t>(g.lr_q.size(), 1), std::max<std::size_t>(g.lr_xi.size(), 1),
+        std::max<std::size_t>(g.lambda.size(), 1), g.seeds.size()}) {
+    if (__builtin_mul_overflow(runs, static_cast<std::uint64_t>(n), &runs)) return UINT64_MAX;
+  }
+  return runs;
+}
+
 }  // namespace
 
 SweepGrid load_sweep_grid(const std::filesystem::path& file) {
   const std::string where = file.string();
-  std::shared_ptr<cpptoml::table> root;
-  try {
-    root = cpptoml::parse_file(where);
-  } catch (const cpptoml::parse_exception& e) {
-    // cpptoml reads 3e-4 inside a list as an integer; the fix is a decimal point.
-    const std::string what = e.what();
-    const bool mixed = what.find("homogeneous") != std::string::npos;
-    throw std::invalid_argument(where + ": not valid TOML: " + what +
-                                (mixed ? " (write every number of a list with a decimal point, "
-                                         "e.g. [3.0e-4, 1.0e-3], [1.0, 0.5])"
-                                       : ""));
-  }
+  const TomlTable root(read_toml_file(file, "sweep grid"), where);
   static const std::set<std::string> kKnown = {
       "algo",  "dataset",  "lr_q",   "lr_xi",      "lambda",     "cql_alpha",     "seeds",
       "batch", "xi_steps", "hidden", "iterations", "eval_every", "eval_episodes", "log_every"};
-  for (const auto& [key, value] : *root) {
+  for (const auto& [key, value] : root.table()) {
     if (!kKnown.count(key)) {
       throw std::invalid_argument(
           where + ": unknown key '" + key +
@@ -161,35 +170,42 @@ SweepGrid load_sweep_grid(const std::filesystem::path& file) {
     }
   }
   SweepGrid g;
-  g.algos = read_algos(*root, where);
-  g.datasets = read_datasets(*root, where, file.parent_path());
+  g.algos = read_algos(root);
+  g.datasets = read_datasets(root, file.parent_path());
   for (auto [key, list] : {std::pair{"lr_q", &g.lr_q}, std::pair{"lr_xi", &g.lr_xi},
                            std::pair{"lambda", &g.lambda}, std::pair{"cql_alpha", &g.cql_alpha}}) {
-    if (root->contains(key)) *list = read_positive_list(*root, key, where);
+    if (root.has(key)) *list = read_positive_list(root, key);
   }
-  if (root->contains("cql_alpha") &&
-      std::find(g.algos.begin(), g.algos.end(), "cql") == g.algos.end()) {
+  if (root.has("cql_alpha") && std::find(g.algos.begin(), g.algos.end(), "cql") == g.algos.end()) {
     fail(where, "cql_alpha", "needs algo to include cql");
   }
-  if (root->contains("seeds")) g.seeds = read_seeds(*root, where);
-  if (root->contains("iterations")) g.iterations = read_positive_int(*root, "iterations", where);
-  if (root->contains("log_every")) g.log_every = read_positive_int(*root, "log_every", where);
-  if (root->contains("eval_every")) g.eval_every = read_positive_int(*root, "eval_every", where);
-  if (root->contains("batch")) g.batch = read_positive_int32(*root, "batch", where);
-  if (root->contains("xi_steps")) g.xi_steps = read_positive_int32(*root, "xi_steps", where);
-  if (root->contains("eval_episodes")) {
-    g.eval_episodes = read_positive_int32(*root, "eval_episodes", where);
+  if (root.has("seeds")) g.seeds = read_seeds(root);
+  if (root.has("iterations")) {
+    g.iterations = read_positive_int(root, "iterations");
+    (void)root.integer<std::int64_t>("iterations", 1, OffGladiusConfig::kMaxIterations);
   }
-  if (root->contains("hidden")) {
-    auto widths = root->get_array_of<std::int64_t>("hidden");
-    if (!widths)
+  if (root.has("log_every")) g.log_every = read_positive_int(root, "log_every");
+  if (root.has("eval_every")) g.eval_every = read_positive_int(root, "eval_every");
+  if (root.has("batch")) g.batch = read_positive_int32(root, "batch", OffGladiusConfig::kMaxBatch);
+  if (root.has("xi_steps")) {
+    g.xi_steps = read_positive_int32(root, "xi_steps", OffGladiusConfig::kMaxXiSteps);
+  }
+  if (root.has("eval_episodes")) {
+    g.eval_episodes = read_positive_int32(root, "eval_episodes", 1 << 30);
+  }
+  if (root.has("hidden")) {
+    if (!root.table().get_array_of<std::int64_t>("hidden")) {
       fail(where, "hidden", "must be a list of layer widths, e.g. [128, 128] ([] linear)");
-    std::vector<int> h;
-    for (std::int64_t w : *widths) {
-      if (w < 1 || w > 1 << 20) fail(where, "hidden", "widths must be positive");
-      h.push_back(static_cast<int>(w));
     }
-    g.hidden = h;
+    g.hidden = root.integer_list<int>("hidden", 1, MlpSpec::kMaxWidth,
+                                      "a list of layer widths, e.g. [128, 128] ([] linear)");
+  }
+  if (const std::uint64_t runs = most_runs(g); runs > kMaxRuns) {
+    throw std::invalid_argument(
+        where + ": the grid expands to " +
+        (runs == UINT64_MAX ? std::string("more than 2^64") : std::to_string(runs)) +
+        " runs; a sweep may have at most " + std::to_string(kMaxRuns) +
+        " (split it into several grids)");
   }
   return g;
 }

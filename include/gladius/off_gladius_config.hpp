@@ -41,6 +41,13 @@ struct OffGladiusConfig {
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
 
+  // Upper bounds validate() enforces: beyond them the rows one iteration samples no longer fit
+  // the int row counts of the backends, and no run of that length would ever finish.
+  static constexpr int kMaxBatch = 1 << 24;
+  static constexpr int kMaxXiSteps = 1 << 16;
+  static constexpr std::int64_t kMaxRowsPerIteration = std::int64_t{1} << 30;
+  static constexpr std::int64_t kMaxIterations = std::int64_t{1} << 40;
+
   // DESIGN.md section 1 table: "CartPole-v1", "Acrobot-v1", "LunarLander-v3".
   static OffGladiusConfig paper_defaults(const std::string& env_id);
 };
@@ -48,7 +55,9 @@ struct OffGladiusConfig {
 // Reads a TOML config: top-level keys gamma, batch, xi_steps, iterations, hidden (array, []
 // for linear), init_gain, log_every, schedule ("constant" | "inverse_time"), schedule_c2,
 // adam_beta1, adam_beta2, adam_eps, and either scalars seed, lr_q, lr_xi, lambda for one
-// replica or [[replica]] tables with those keys. Unknown keys are errors (with the file name).
+// replica or [[replica]] tables with those keys. Unknown keys, values of the wrong type, integers
+// that do not fit their field and nesting deeper than a config needs are errors naming the file
+// and key (std::invalid_argument), as is a file that is not a regular, readable file.
 OffGladiusConfig load_config_toml(const std::filesystem::path& file,
                                   OffGladiusConfig base = OffGladiusConfig{});
 
