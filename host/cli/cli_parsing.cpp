@@ -1,8 +1,13 @@
 #include "host/cli/cli_parsing.hpp"
 
+#include <charconv>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <system_error>
+
+#include "gladius/mlp.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -15,23 +20,28 @@ std::vector<std::string> split(const std::string& text) {
   return parts;
 }
 
+// The whole of `part` as a T (from_chars: decimal only, out-of-range refused, not clamped).
+template <class T>
+bool parse_exactly(const std::string& part, T& out) {
+  const char* first = part.data();
+  const char* last = part.data() + part.size();
+  if (first != last && *first == '+') ++first;
+  const auto [end, error] = std::from_chars(first, last, out);
+  return error == std::errc() && end == last && first != last;
+}
+
 }  // namespace
 
 std::vector<int> parse_hidden(const std::string& text, const std::string& flag) {
   if (text.empty() || text == "none") return {};
   std::vector<int> widths;
   for (const std::string& part : split(text)) {
-    std::size_t used = 0;
     int width = 0;
-    try {
-      width = std::stoi(part, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != part.size() || width <= 0) {
-      throw std::invalid_argument(flag + " '" + text +
-                                  "' is invalid: expected positive widths separated by commas "
-                                  "(e.g. 128,128) or 'none' for a linear model");
+    if (!parse_exactly(part, width) || width <= 0 || width > MlpSpec::kMaxWidth) {
+      throw std::invalid_argument(flag + " '" + text + "' is invalid: expected widths from 1 to " +
+                                  std::to_string(MlpSpec::kMaxWidth) +
+                                  " separated by commas (e.g. 128,128) or 'none' for a linear "
+                                  "model");
     }
     widths.push_back(width);
   }
@@ -41,16 +51,12 @@ std::vector<int> parse_hidden(const std::string& text, const std::string& flag) 
 std::vector<float> parse_positive_list(const std::string& text, const std::string& flag) {
   std::vector<float> values;
   for (const std::string& part : split(text)) {
-    std::size_t used = 0;
     double value = 0;
-    try {
-      value = std::stod(part, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != part.size() || !std::isfinite(value) || value <= 0) {
+    if (!parse_exactly(part, value) || !std::isfinite(value) || value <= 0 ||
+        value > std::numeric_limits<float>::max()) {
       throw std::invalid_argument(flag + " '" + text +
-                                  "' is invalid: expected positive numbers separated by commas");
+                                  "' is invalid: expected positive numbers separated by commas "
+                                  "(each finite and within a float's range)");
     }
     values.push_back(static_cast<float>(value));
   }

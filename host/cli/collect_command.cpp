@@ -22,6 +22,7 @@
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/number_options.hpp"
 #include "host/core/atomic_file.hpp"
 
 namespace gladius::cli {
@@ -147,16 +148,17 @@ void register_collect_command(CLI::App& app) {
                   "Behaviour policy: ppo:FILE (from 'gladius ppo'; mixed with "
                   "--random-action-prob), heuristic:EPS, heuristic or random")
       ->required();
-  cmd->add_option("--transitions", o->transitions,
-                  "Transitions of the behaviour policy (default 700000)");
-  cmd->add_option("--random-transitions", o->random_transitions,
-                  "Transitions of the uniform random policy (default 300000)");
+  add_number_option(cmd, "--transitions", o->transitions,
+                    "Transitions of the behaviour policy (default 700000)");
+  add_number_option(cmd, "--random-transitions", o->random_transitions,
+                    "Transitions of the uniform random policy (default 300000)");
   cmd->add_option("--out", o->out, "Dataset folder (Minari layout)")->required();
-  cmd->add_option("--seed", o->seed, "Episode k starts from reset(seed + k) (default 0)");
-  cmd->add_option("--random-action-prob", o->random_action_prob,
-                  "Per-step probability of a uniform random action in ppo:FILE rollouts "
-                  "(default 0.3, the paper's)");
-  cmd->add_option("--num-envs", o->num_envs, "Environment copies stepped together (default 16)");
+  add_number_option(cmd, "--seed", o->seed, "Episode k starts from reset(seed + k) (default 0)");
+  add_number_option(cmd, "--random-action-prob", o->random_action_prob,
+                    "Per-step probability of a uniform random action in ppo:FILE rollouts "
+                    "(default 0.3, the paper's)");
+  add_number_option(cmd, "--num-envs", o->num_envs,
+                    "Environment copies stepped together (default 16)");
   cmd->add_option("--dataset-id", o->dataset_id,
                   "Minari dataset id (default gladius/<env>-medium-v0)");
   cmd->add_flag("--force", o->force, "Overwrite a dataset already in --out");

@@ -1,35 +1,52 @@
 #include "host/cli/csv_matrix.hpp"
 
+#include <charconv>
 #include <cmath>
-#include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <system_error>
+
+#include "host/core/input_file.hpp"
 
 namespace gladius::cli {
 namespace {
 
-bool parse_number(const std::string& cell, float& out) {
-  std::size_t begin = cell.find_first_not_of(" \t\r");
-  std::size_t end = cell.find_last_not_of(" \t\r");
-  if (begin == std::string::npos) return false;
-  const std::string text = cell.substr(begin, end - begin + 1);
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(text, &used);
-    if (used != text.size()) return false;
-    out = static_cast<float>(v);
-    return true;
-  } catch (const std::exception&) {
-    return false;
-  }
+// Observation files are a few MB at most; a larger one is not meant for `gladius q`.
+constexpr std::uintmax_t kMaxCsvBytes = std::uintmax_t{1} << 30;
+
+// A cell as a float: the whole cell (blanks around it aside) must be a decimal number that a
+// float holds, read as a double first so that 1e39 is refused rather than cast.
+bool parse_number(std::string_view cell, float& out) {
+  const std::size_t begin = cell.find_first_not_of(" \t\r");
+  const std::size_t end = cell.find_last_not_of(" \t\r");
+  if (begin == std::string_view::npos) return false;
+  const char* first = cell.data() + begin;
+  const char* last = cell.data() + end + 1;
+  if (*first == '+') ++first;
+  double v = 0;
+  const auto [stop, error] = std::from_chars(first, last, v);
+  if (error != std::errc() || stop != last || first == last) return false;
+  if (std::isfinite(v) && std::fabs(v) > std::numeric_limits<float>::max()) return false;
+  out = static_cast<float>(v);
+  return true;
 }
 
 }  // namespace
 
 CsvMatrix read_csv_matrix(const std::filesystem::path& file, int expected_cols) {
-  std::ifstream in(file);
-  if (!in) throw std::runtime_error(file.string() + ": cannot open (does it exist?)");
+  std::string text;
+  try {
+    text = read_input_file(file, "CSV file", kMaxCsvBytes);
+  } catch (const std::bad_alloc&) {
+    throw std::runtime_error(file.string() + ": does not fit in memory");
+  }
+  // Spreadsheet programs start UTF-8 CSV files with a byte-order mark; without stripping it
+  // the first row's first cell is not a number and the row would be taken for a header.
+  if (text.starts_with("\xEF\xBB\xBF")) text.erase(0, 3);
+  std::istringstream in(text);
   CsvMatrix m;
   std::string line;
   int line_number = 0;
@@ -61,9 +78,12 @@ CsvMatrix read_csv_matrix(const std::filesystem::path& file, int expected_cols) 
     for (std::size_t c = 0; c < cells.size(); ++c) {
       if (!parse_number(cells[c], value) || !std::isfinite(value)) {
         throw std::runtime_error(where + " column " + std::to_string(c + 1) + ": '" + cells[c] +
-                                 "' is not a finite number");
+                                 "' is not a finite number a float can hold");
       }
       m.values.push_back(value);
+    }
+    if (m.rows == std::numeric_limits<int>::max()) {
+      throw std::runtime_error(where + ": more rows than gladius can evaluate at once");
     }
     ++m.rows;
   }

@@ -15,6 +15,7 @@
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/number_options.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -98,16 +99,16 @@ void register_eval_command(CLI::App& app) {
                   "heuristic:EPS (random action with probability EPS), ppo:FILE (from 'gladius "
                   "ppo', sampled)")
       ->required();
-  cmd->add_option("--episodes", o->episodes, "Episodes to run (default 10)");
-  cmd->add_option("--seed", o->seed, "Episode i starts from reset(seed + i) (default 0)");
+  add_number_option(cmd, "--episodes", o->episodes, "Episodes to run (default 10)");
+  add_number_option(cmd, "--seed", o->seed, "Episode i starts from reset(seed + i) (default 0)");
   cmd->add_option("--checkpoint", o->checkpoint, "Checkpoint file, or a run folder (its latest)");
-  cmd->add_option("--replica", o->replica, "Which replica of the checkpoint (default 0)");
-  cmd->add_option("--lambda", o->lambda,
-                  "Softmax temperature (default: the replica's training lambda)");
+  add_number_option(cmd, "--replica", o->replica, "Which replica of the checkpoint (default 0)");
+  add_number_option(cmd, "--lambda", o->lambda,
+                    "Softmax temperature (default: the replica's training lambda)");
   cmd->add_option("--backend", o->backend, "cpu or cuda: where the Q network runs")
       ->check(CLI::IsMember({"cpu", "cuda"}));
-  cmd->add_option("--num-envs", o->num_envs,
-                  "Environment copies run at once, their Q values in one forward (default 64)");
+  add_number_option(cmd, "--num-envs", o->num_envs,
+                    "Environment copies run at once, their Q values in one forward (default 64)");
   cmd->add_flag("--json", o->json,
                 "Print one JSON object: mean, std, min, max, mean_length, episodes");
   cmd->callback([o] { run_eval(*o); });

@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <iostream>
+#include <new>
 
 #include "gladius/version.hpp"
 #include "host/cli/commands.hpp"
@@ -30,6 +31,12 @@ int main(int argc, char** argv) {
     // One line, like every other error of the driver.
     std::cerr << "gladius: error: " << e.what() << " (see 'gladius --help')\n";
     return e.get_exit_code() != 0 ? e.get_exit_code() : 2;
+  } catch (const std::bad_alloc&) {
+    // The readers turn their own allocation failures into messages naming the file; this is
+    // what is left: a run whose settings need more memory than the machine has.
+    std::cerr << "gladius: error: out of memory: the dataset, batch, network or number of "
+                 "replicas needs more memory than is available\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "gladius: error: " << e.what() << "\n";
     return 1;

@@ -9,6 +9,7 @@
 
 #include "gladius/ppo.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/number_options.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -55,14 +56,14 @@ void register_ppo_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "ppo", "Train a PPO behaviour policy (stable-baselines3 defaults, ReLU 64,64 networks, CPU)");
   cmd->add_option("--env", o->env, "CartPole-v1, Acrobot-v1 or LunarLander-v3")->required();
-  cmd->add_option("--target-return", o->target_return,
-                  "Stop when the mean return of the last 20 episodes reaches this. Defaults, "
-                  "sub-optimal on purpose (solved is 475 / -100 / 200): CartPole-v1 200, "
-                  "Acrobot-v1 -150, LunarLander-v3 50");
+  add_number_option(cmd, "--target-return", o->target_return,
+                    "Stop when the mean return of the last 20 episodes reaches this. Defaults, "
+                    "sub-optimal on purpose (solved is 475 / -100 / 200): CartPole-v1 200, "
+                    "Acrobot-v1 -150, LunarLander-v3 50");
   cmd->add_option("--out", o->out, "Policy file to write")->required();
-  cmd->add_option("--max-steps", o->max_steps,
-                  "Environment steps at most (default 300000; LunarLander-v3 1000000)");
-  cmd->add_option("--seed", o->seed, "Seed of the environment, initialisation and sampling");
+  add_number_option(cmd, "--max-steps", o->max_steps,
+                    "Environment steps at most (default 300000; LunarLander-v3 1000000)");
+  add_number_option(cmd, "--seed", o->seed, "Seed of the environment, initialisation and sampling");
   cmd->add_flag("--quiet", o->quiet, "Print only the result, not every rollout");
   cmd->callback([o] { run_ppo(*o); });
 }

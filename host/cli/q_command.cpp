@@ -13,6 +13,7 @@
 #include "gladius/soft_bellman.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/csv_matrix.hpp"
+#include "host/cli/number_options.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -85,7 +86,7 @@ void register_q_command(CLI::App& app) {
   cmd->add_option("--checkpoint", o->checkpoint, "Checkpoint file, or a run folder (its latest)")
       ->required();
   cmd->add_option("--obs", o->obs, "CSV of observations, one per row")->required();
-  cmd->add_option("--replica", o->replica, "Which replica of the run");
+  add_number_option(cmd, "--replica", o->replica, "Which replica of the run");
   cmd->add_option("--reference", o->reference,
                   "CSV of reference Q values (one row per observation) to print beside");
   cmd->add_option("--backend", o->backend, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));

@@ -118,7 +118,10 @@ std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<Swee
   const SweepRun& first = group.front();
   const SweepDataset& dataset = grid.datasets[first.dataset];
   const OffGladiusConfig config = group_config(grid, group);
-  const Dataset data = load_minari(dataset.path);
+  MinariMetadata meta;
+  const Dataset data = load_minari(dataset.path, &meta);
+  for (const std::string& warning : meta.warnings)
+    std::cerr << "gladius: warning: " << warning << "\n";
   EvalSettings eval;
   eval.enabled = dataset.env != "none";
   eval.every = grid.eval_every.value_or(eval.every);

@@ -14,6 +14,7 @@
 #include "gladius/dataset.hpp"
 #include "gladius/tabular_mdp.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/number_options.hpp"
 #include "host/core/atomic_file.hpp"
 
 namespace gladius::cli {
@@ -81,13 +82,13 @@ void register_tabular_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "tabular", "Write a random tabular MDP dataset with its exact soft-optimal Q*");
   cmd->add_option("--out", o->out, "Dataset folder to write")->required();
-  cmd->add_option("--states", o->states, "Number of states");
-  cmd->add_option("--actions", o->actions, "Number of actions");
-  cmd->add_option("--episodes", o->episodes, "Episodes of the uniform random policy");
-  cmd->add_option("--horizon", o->horizon, "Time limit of each episode (truncation)");
-  cmd->add_option("--gamma", o->gamma, "Discount factor of Q*");
-  cmd->add_option("--lambda", o->lambda, "Temperature of Q*");
-  cmd->add_option("--seed", o->seed, "Seed of the MDP and its episodes");
+  add_number_option(cmd, "--states", o->states, "Number of states");
+  add_number_option(cmd, "--actions", o->actions, "Number of actions");
+  add_number_option(cmd, "--episodes", o->episodes, "Episodes of the uniform random policy");
+  add_number_option(cmd, "--horizon", o->horizon, "Time limit of each episode (truncation)");
+  add_number_option(cmd, "--gamma", o->gamma, "Discount factor of Q*");
+  add_number_option(cmd, "--lambda", o->lambda, "Temperature of Q*");
+  add_number_option(cmd, "--seed", o->seed, "Seed of the MDP and its episodes");
   cmd->callback([o] { run_tabular(*o); });
 }
 

@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -38,6 +39,7 @@
 #include "gladius/optidice_trainer.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/number_options.hpp"
 #include "host/cli/replica_evaluation.hpp"
 #include "host/core/algo_defaults.hpp"
 #include "host/core/atomic_file.hpp"
@@ -99,6 +101,12 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
     const std::uint64_t first_seed = o.seed.value_or(base.seed);
     const int seeds = o.seeds.value_or(1);
     if (seeds < 1) throw std::invalid_argument("--seeds must be at least 1");
+    if (first_seed >
+        std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(seeds - 1)) {
+      throw std::invalid_argument("--seed " + std::to_string(first_seed) + " with --seeds " +
+                                  std::to_string(seeds) + " runs past the largest seed, " +
+                                  std::to_string(std::numeric_limits<std::uint64_t>::max()));
+    }
     c.replicas.clear();
     for (float q : lr_q)
       for (float x : lr_xi)
@@ -296,6 +304,8 @@ void run_train(const TrainOptions& o) {
   }
   MinariMetadata meta;
   const Dataset data = load_minari(o.dataset, &meta);
+  for (const std::string& warning : meta.warnings)
+    std::cerr << "gladius: warning: " << warning << "\n";
   const bool evaluate = !o.env.empty();
   if (evaluate) {
     check_eval_env(o, data, meta);
@@ -367,12 +377,12 @@ void register_train_command(CLI::App& app) {
       app.add_subcommand("train", "Train Off-GLADIUS (or a baseline) on an offline dataset");
   cmd->add_option("--algo", o->algo, "off-gladius (default), cql or optidice")
       ->check(CLI::IsMember({"off-gladius", "cql", "optidice"}));
-  cmd->add_option("--optidice-alpha", o->optidice_alpha,
-                  "OptiDICE: weight of the soft-chi^2 regulariser (default 1)");
-  cmd->add_option("--cql-alpha", o->cql_alpha,
-                  "CQL: weight of the conservative term (default 5 on CartPole, else 1)");
-  cmd->add_option("--target-update-every", o->target_update_every,
-                  "CQL: iterations between hard target-network updates (default 8000)");
+  add_number_option(cmd, "--optidice-alpha", o->optidice_alpha,
+                    "OptiDICE: weight of the soft-chi^2 regulariser (default 1)");
+  add_number_option(cmd, "--cql-alpha", o->cql_alpha,
+                    "CQL: weight of the conservative term (default 5 on CartPole, else 1)");
+  add_number_option(cmd, "--target-update-every", o->target_update_every,
+                    "CQL: iterations between hard target-network updates (default 8000)");
   cmd->add_option("--dataset", o->dataset,
                   "Minari dataset: its folder, its data/ folder or main_data.hdf5")
       ->required();
@@ -380,32 +390,34 @@ void register_train_command(CLI::App& app) {
   cmd->add_option("--config", o->config, "TOML file of settings (see README)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--backend", o->backend, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));
-  cmd->add_option("--iters", o->iterations, "Ascent-descent iterations");
-  cmd->add_option("--xi-steps", o->xi_steps, "xi ascent updates per Q descent update");
-  cmd->add_option("--batch", o->batch, "Batch size of each update");
-  cmd->add_option("--gamma", o->gamma, "Discount factor");
+  add_number_option(cmd, "--iters", o->iterations, "Ascent-descent iterations");
+  add_number_option(cmd, "--xi-steps", o->xi_steps, "xi ascent updates per Q descent update");
+  add_number_option(cmd, "--batch", o->batch, "Batch size of each update");
+  add_number_option(cmd, "--gamma", o->gamma, "Discount factor");
   cmd->add_option("--lambda", o->lambda, "Soft-max temperature(s), comma-separated for a grid");
   cmd->add_option("--lr-q", o->lr_q,
                   "Q learning rate(s) (or c1 of the schedule; with --algo cql its learning rate)");
   cmd->add_option("--lr-xi", o->lr_xi, "xi learning rate(s) (or c1 of the schedule)");
   cmd->add_option("--schedule", o->schedule, "constant (Adam) or inverse_time: lr c1/(c2+t)")
       ->check(CLI::IsMember({"constant", "inverse_time"}));
-  cmd->add_option("--schedule-c2", o->schedule_c2, "c2 of the inverse_time schedule");
+  add_number_option(cmd, "--schedule-c2", o->schedule_c2, "c2 of the inverse_time schedule");
   cmd->add_option("--hidden", o->hidden, "Hidden widths, e.g. 128,128, or none (linear)");
-  cmd->add_option("--seed", o->seed, "Seed (first seed with --seeds)");
-  cmd->add_option("--seeds", o->seeds, "Train this many seeds at once as replicas");
-  cmd->add_option("--log-every", o->log_every, "Iterations between metric reads");
+  add_number_option(cmd, "--seed", o->seed, "Seed (first seed with --seeds)");
+  add_number_option(cmd, "--seeds", o->seeds, "Train this many seeds at once as replicas");
+  add_number_option(cmd, "--log-every", o->log_every, "Iterations between metric reads");
   cmd->add_option("--metrics-format", o->metrics_format, "csv or jsonl");
   cmd->add_option("--env", o->env,
                   "Evaluate every replica's policy in this environment (CartPole-v1, "
                   "Acrobot-v1, LunarLander-v3) during training");
-  cmd->add_option("--eval-every", o->eval_every, "Iterations between evaluations (default 1000)");
-  cmd->add_option("--eval-episodes", o->eval_episodes, "Episodes per evaluation (default 10)");
+  add_number_option(cmd, "--eval-every", o->eval_every,
+                    "Iterations between evaluations (default 1000)");
+  add_number_option(cmd, "--eval-episodes", o->eval_episodes,
+                    "Episodes per evaluation (default 10)");
   cmd->add_option("--eval-policy", o->eval_policy,
                   "greedy (argmax Q) or softmax (softmax(Q / lambda)) (default greedy)")
       ->check(CLI::IsMember({"greedy", "softmax"}));
-  cmd->add_option("--eval-seed", o->eval_seed,
-                  "Evaluation episode i starts from reset(seed + i) (default 0)");
+  add_number_option(cmd, "--eval-seed", o->eval_seed,
+                    "Evaluation episode i starts from reset(seed + i) (default 0)");
   cmd->add_flag("--force", o->force, "Overwrite a run already in --out");
   cmd->callback([o] { run_train(*o); });
 }
