@@ -22,6 +22,7 @@
 
 #include "gladius/dataset.hpp"
 #include "host/core/input_file.hpp"
+#include "host/data/hdf5_global_heap.hpp"
 #include "host/data/hdf5_handle.hpp"
 #include "host/data/hdf5_storage.hpp"
 #include "host/data/hdf5_types.hpp"
@@ -238,8 +239,13 @@ class AttributeReader {
   std::uintmax_t file_bytes_;
 };
 
-RawMetadata read_root_attributes(hid_t file, const std::string& file_label,
+RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::string& file_label,
                                  const fs::path& metadata_path, std::uintmax_t file_bytes) {
+  // The string attributes h5py writes are variable-length, kept in the global heap.
+  if (const std::string problem = data_detail::find_endless_global_heap(path, file_bytes);
+      !problem.empty()) {
+    fail(file_label, "", problem);
+  }
   AttributeReader attrs(file, file_label, "", file_bytes);
   RawMetadata raw;
   raw.origin = file_label;
@@ -326,7 +332,10 @@ Hid open_hard_link(hid_t parent, const std::string& name, const std::string& fil
              "; gladius reads only groups and datasets stored in the file itself");
   }
   Hid object(H5Oopen(parent, name.c_str(), H5P_DEFAULT));
-  if (!object) fail(file_label, where, "cannot be opened");
+  if (!object) {
+    fail(file_label, where,
+         "cannot be opened (HDF5 cannot decode its header; is the file damaged?)");
+  }
   return object;
 }
 
@@ -705,7 +714,7 @@ Dataset load_minari_checked(const fs::path& path, MinariMetadata* metadata) {
   const RawMetadata raw =
       fs::exists(where.metadata, ec)
           ? read_metadata_json(where.metadata)
-          : read_root_attributes(file.get(), file_label, where.metadata, file_bytes);
+          : read_root_attributes(file.get(), where.hdf5, file_label, where.metadata, file_bytes);
   const data_detail::BoxSpace box =
       data_detail::parse_box_space(raw.observation_space, raw.origin + ": observation_space");
   const int num_actions =

@@ -1,5 +1,7 @@
 set(gladius_data_sources
   data/dataset.cpp
+  data/hdf5_exit.cpp
+  data/hdf5_global_heap.cpp
   data/hdf5_types.cpp
   data/hdf5_storage.cpp
   data/minari_reader.cpp
