@@ -6,8 +6,11 @@
 
 #include "gladius/version.hpp"
 #include "host/cli/commands.hpp"
+#include "host/data/hdf5_exit.hpp"
 
 int main(int argc, char** argv) {
+  // The driver closes every HDF5 file it writes; HDF5's own exit hook would only add noise.
+  gladius::data_detail::skip_hdf5_exit_cleanup();
   CLI::App app{"gladius " GLADIUS_VERSION_STRING
                ": Off-GLADIUS offline reinforcement learning on GPU and CPU"};
   app.set_version_flag("--version", GLADIUS_VERSION_STRING);
