@@ -64,7 +64,7 @@ Descriptor open_regular(const std::filesystem::path& file, const std::string& ro
   }
   if (!S_ISREG(info.st_mode)) {
     fail(file,
-         "is " + kind_of(info.st_mode) + ", not a regular file; pass the " + role + " file itself");
+         "is " + kind_of(info.st_mode) + ", not a regular file; pass the " + role + " itself");
   }
   size = static_cast<std::uintmax_t>(info.st_size);
   return owned;

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -108,7 +109,9 @@ class TomlTable {
  private:
   float checked_float(const std::string& key, double v) const {
     if (!std::isfinite(v) || std::fabs(v) > std::numeric_limits<float>::max()) {
-      fail(key, "holds " + std::to_string(v) + ", not a finite number a float can hold");
+      std::ostringstream shown;
+      shown << v;
+      fail(key, "holds " + shown.str() + ", not a finite number a float can hold");
     }
     return static_cast<float>(v);
   }
