@@ -313,12 +313,13 @@ TEST(LoadMinariHostile, ReadsGzipAndRefusesOtherFilters) {
 
 TEST(LoadMinariHostile, RefusesDataStoredOutsideTheFile) {
   // External raw storage names another file, which could be a FIFO or some other user's data.
+  const fs::path raw = scratch("external-raw") / "raw-rewards.bin";
   const fs::path external = dataset(
       "external",
-      [](hid_t file) {
+      [&raw](hid_t file) {
         const Id group(group_of(file, "episode_1"));
         const Id create(H5Pcreate(H5P_DATASET_CREATE));
-        H5Pset_external(create, "raw-rewards.bin", 0, 3 * sizeof(double));
+        H5Pset_external(create, raw.c_str(), 0, 3 * sizeof(double));
         const std::vector<double> rewards = {1.0, 1.0, 1.0};
         write(group, "rewards", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {3}, rewards.data(), create);
       },
