@@ -23,8 +23,21 @@ namespace fs = std::filesystem;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
+fs::path scratch_root() {
+  return fs::temp_directory_path() / ("gladius-toml-" + std::to_string(::getpid()));
+}
+// Removes the scratch folder when the test program ends.
+class RemoveScratch : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(scratch_root(), ec);
+  }
+};
+const auto* const kRemoveScratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
+
 fs::path write_toml(const std::string& name, const std::string& text) {
-  const fs::path dir = fs::temp_directory_path() / ("gladius-toml-" + std::to_string(::getpid()));
+  const fs::path dir = scratch_root();
   fs::create_directories(dir);
   const fs::path file = dir / name;
   std::ofstream(file, std::ios::binary | std::ios::trunc) << text;

@@ -43,9 +43,21 @@ constexpr const char* kMetadata =
     R"(Infinity]}", "action_space": "{\"type\": \"Discrete\", \"dtype\": \"int64\", )"
     R"(\"start\": 0, \"n\": 2}", "env_spec": null, "dataset_id": "gladius/hostile-v0"})";
 
+// Every scratch folder of this process, removed when the test program ends.
+fs::path scratch_root() {
+  return fs::temp_directory_path() / ("gladius-hostile-" + std::to_string(::getpid()));
+}
+class RemoveScratch : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(scratch_root(), ec);
+  }
+};
+const auto* const kRemoveScratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
+
 fs::path scratch(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("gladius-hostile-" + name + "-" + std::to_string(::getpid()));
+  const fs::path dir = scratch_root() / name;
   fs::remove_all(dir);
   fs::create_directories(dir / "data");
   return dir;
@@ -313,7 +325,7 @@ TEST(LoadMinariHostile, ReadsGzipAndRefusesOtherFilters) {
 
 TEST(LoadMinariHostile, RefusesDataStoredOutsideTheFile) {
   // External raw storage names another file, which could be a FIFO or some other user's data.
-  const fs::path raw = scratch("external-raw") / "raw-rewards.bin";
+  const fs::path raw = scratch("external-raw") / "raw-rewards.bin";  // an absolute name
   const fs::path external = dataset(
       "external",
       [&raw](hid_t file) {
@@ -520,7 +532,7 @@ TEST(LoadMinariHostile, RefusesAnUnreadableFileAsPermissionDenied) {
   const fs::path file = dir / "data" / "main_data.hdf5";
   fs::permissions(file, fs::perms::none);
   // The unprivileged child must reach the file through the scratch folders.
-  for (fs::path p = dir / "data"; p != dir.parent_path(); p = p.parent_path()) {
+  for (fs::path p = dir / "data"; p != scratch_root().parent_path(); p = p.parent_path()) {
     fs::permissions(p, fs::perms::owner_all | fs::perms::group_exec | fs::perms::others_exec);
   }
   fs::permissions(dir / "data" / "metadata.json", fs::perms::owner_read | fs::perms::others_read,
