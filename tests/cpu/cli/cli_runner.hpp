@@ -35,10 +35,12 @@ inline std::string quoted(const std::filesystem::path& p) {
   return "'" + p.string() + "'";
 }
 
-// `args` is appended to the binary's path as shell words.
-inline CliResult run_cli(const std::string& args, const std::filesystem::path& scratch) {
+// `args` is appended to the binary's path as shell words; `launcher` (shell words too, e.g.
+// "setpriv --reuid=65534 ...") is put before it.
+inline CliResult run_cli(const std::string& args, const std::filesystem::path& scratch,
+                         const std::string& launcher = "") {
   const auto out = scratch / "cli.stdout", err = scratch / "cli.stderr";
-  const std::string command = std::string("'") + GLADIUS_CLI_PATH + "' " + args + " >'" +
+  const std::string command = launcher + " '" + GLADIUS_CLI_PATH + "' " + args + " >'" +
                               out.string() + "' 2>'" + err.string() + "'";
   const int status = std::system(command.c_str());
   CliResult r;
