@@ -34,6 +34,17 @@ include(cli/sources.cmake)
 add_executable(gladius_cli ${gladius_cli_sources})
 set_target_properties(gladius_cli PROPERTIES OUTPUT_NAME gladius
                       RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# The installed driver finds libgladius relative to itself ($ORIGIN/../lib for the default
+# layout), so it runs from any prefix, and from a prefix moved elsewhere, without
+# LD_LIBRARY_PATH.
+include(GNUInstallDirs)
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(gladius_cli_rpath "${CMAKE_INSTALL_LIBDIR}")
+else()
+  file(RELATIVE_PATH gladius_bin_to_lib "/${CMAKE_INSTALL_BINDIR}" "/${CMAKE_INSTALL_LIBDIR}")
+  set(gladius_cli_rpath "\$ORIGIN/${gladius_bin_to_lib}")
+endif()
+set_target_properties(gladius_cli PROPERTIES INSTALL_RPATH "${gladius_cli_rpath}")
 target_include_directories(gladius_cli PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(gladius_cli PRIVATE gladius_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
 if(GLADIUS_MPI)

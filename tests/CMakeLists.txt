@@ -52,6 +52,15 @@ add_test(NAME package_consumer
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 set_tests_properties(package_consumer PROPERTIES TIMEOUT 600)
 
+# The installed `gladius` runs from any prefix: install, move the prefix, run it there.
+add_test(NAME installed_cli
+         COMMAND ${CMAKE_COMMAND}
+                 -DGLADIUS_BUILD_DIR=${PROJECT_BINARY_DIR}
+                 -DSCRATCH_DIR=${CMAKE_CURRENT_BINARY_DIR}/installed_cli_scratch
+                 -DGLADIUS_VERSION=${PROJECT_VERSION}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_installed_cli_test.cmake)
+set_tests_properties(installed_cli PROPERTIES TIMEOUT 300)
+
 # `gladius sweep --mpi` under mpirun -np 2 on the CPU gives the same table as one process.
 if(GLADIUS_MPI)
   add_test(NAME sweep_mpi_two_ranks

@@ -1,0 +1,26 @@
+# ctest driver: install gladius into a scratch prefix, move the prefix elsewhere, and run the
+# installed driver from there with no LD_LIBRARY_PATH: it must find libgladius through its own
+# RUNPATH, print its version and write a small tabular dataset.
+file(REMOVE_RECURSE "${SCRATCH_DIR}")
+function(run_step)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "step failed (${rc}): ${ARGN}\n${out}\n${err}")
+  endif()
+  set(step_output "${out}" PARENT_SCOPE)
+endfunction()
+run_step(${CMAKE_COMMAND} --install "${GLADIUS_BUILD_DIR}" --prefix "${SCRATCH_DIR}/prefix")
+file(RENAME "${SCRATCH_DIR}/prefix" "${SCRATCH_DIR}/moved")
+set(gladius "${SCRATCH_DIR}/moved/bin/gladius")
+run_step(${CMAKE_COMMAND} -E env --unset=LD_LIBRARY_PATH "${gladius}" --version)
+if(NOT step_output MATCHES "${GLADIUS_VERSION}")
+  message(FATAL_ERROR "the installed gladius printed '${step_output}', not ${GLADIUS_VERSION}")
+endif()
+run_step(${CMAKE_COMMAND} -E env --unset=LD_LIBRARY_PATH "${gladius}" tabular
+         --out "${SCRATCH_DIR}/tabular" --states 3 --actions 2 --episodes 50 --horizon 5)
+foreach(file data/main_data.hdf5 data/metadata.json q_star.csv states.csv train.toml)
+  if(NOT EXISTS "${SCRATCH_DIR}/tabular/${file}")
+    message(FATAL_ERROR "the installed gladius tabular wrote no ${file}")
+  endif()
+endforeach()
+file(REMOVE_RECURSE "${SCRATCH_DIR}")
