@@ -14,6 +14,7 @@ option(GLADIUS_TESTS "Build the GoogleTest suite" ON)
 option(GLADIUS_BENCH "Build the Google Benchmark microbenchmarks" ON)
 option(GLADIUS_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
 option(BUILD_SHARED_LIBS "Build libgladius as a shared library" ON)
+option(GLADIUS_FUZZ "Build the libFuzzer targets in fuzz/ (clang; instruments every target)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -25,6 +26,14 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GladiusWarnings)
+
+if(GLADIUS_FUZZ)
+  # Everything, libgladius included, carries libFuzzer's coverage and ASan + UBSan, so a defect
+  # anywhere under a reader stops the fuzzer at its first bad access.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 if(GLADIUS_CUDA)
   if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
@@ -62,6 +71,9 @@ if(GLADIUS_CUDA)
   add_subdirectory(kernels)
 endif()
 add_subdirectory(host)
+if(GLADIUS_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(GLADIUS_TESTS)
   enable_testing()
