@@ -34,15 +34,8 @@ bool parse_number(std::string_view cell, float& out) {
   return true;
 }
 
-}  // namespace
-
-CsvMatrix read_csv_matrix(const std::filesystem::path& file, int expected_cols) {
-  std::string text;
-  try {
-    text = read_input_file(file, "CSV file", kMaxCsvBytes);
-  } catch (const std::bad_alloc&) {
-    throw std::runtime_error(file.string() + ": does not fit in memory");
-  }
+CsvMatrix parse_csv_matrix(const std::filesystem::path& file, int expected_cols) {
+  std::string text = read_input_file(file, "CSV file", kMaxCsvBytes);
   // Spreadsheet programs start UTF-8 CSV files with a byte-order mark; without stripping it
   // the first row's first cell is not a number and the row would be taken for a header.
   if (text.starts_with("\xEF\xBB\xBF")) text.erase(0, 3);
@@ -89,6 +82,16 @@ CsvMatrix read_csv_matrix(const std::filesystem::path& file, int expected_cols) 
   }
   if (m.rows == 0) throw std::runtime_error(file.string() + ": holds no rows of numbers");
   return m;
+}
+
+}  // namespace
+
+CsvMatrix read_csv_matrix(const std::filesystem::path& file, int expected_cols) {
+  try {
+    return parse_csv_matrix(file, expected_cols);
+  } catch (const std::bad_alloc&) {
+    throw std::runtime_error(file.string() + ": does not fit in memory");
+  }
 }
 
 }  // namespace gladius::cli

@@ -1,7 +1,7 @@
 #include "host/cli/sweep_results.hpp"
 
 #include <charconv>
-#include <fstream>
+#include <cstdint>
 #include <map>
 #include <regex>
 #include <set>
@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "host/core/atomic_file.hpp"
+#include "host/core/input_file.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -82,9 +83,15 @@ std::size_t merge_shard_tables(const fs::path& dir) {
   for (const auto& entry : fs::directory_iterator(dir)) {
     std::smatch m;
     const std::string name = entry.path().filename().string();
-    if (std::regex_match(name, m, kShard)) {
-      by_count[std::stoul(m[2])][std::stoul(m[1])] = entry.path();
+    if (!std::regex_match(name, m, kShard)) continue;
+    std::size_t index = 0, count = 0;
+    const std::string i = m[1].str(), n = m[2].str();
+    if (std::from_chars(i.data(), i.data() + i.size(), index).ec != std::errc() ||
+        std::from_chars(n.data(), n.data() + n.size(), count).ec != std::errc()) {
+      throw std::runtime_error(entry.path().string() +
+                               ": its shard numbers do not fit 64 bits; rename or remove it");
     }
+    by_count[count][index] = entry.path();
   }
   if (by_count.empty()) {
     throw std::runtime_error(dir.string() +
@@ -105,7 +112,8 @@ std::size_t merge_shard_tables(const fs::path& dir) {
   }
   std::map<std::size_t, std::pair<std::string, fs::path>> rows;  // id -> (line, file)
   for (const auto& [i, file] : files) {
-    std::ifstream in(file);
+    // A results table is a few lines per run; the check also refuses a FIFO by name.
+    std::istringstream in(read_input_file(file, "sweep results table", std::uintmax_t{1} << 30));
     std::string line;
     if (!std::getline(in, line) || line != kHeader) {
       throw std::runtime_error(file.string() + ": not a sweep results table (header differs)");
