@@ -58,7 +58,8 @@ std::string number_problem(const std::string& text) {
 
 template <class T>
 CLI::Validator exact_number() {
-  return CLI::Validator([](std::string& text) { return number_problem<T>(text); }, "NUMBER",
+  // No description: the help keeps CLI11's own type name (INT, UINT, FLOAT).
+  return CLI::Validator([](std::string& text) { return number_problem<T>(text); }, "",
                         "exact_number");
 }
 
