@@ -48,12 +48,16 @@ std::string walk(std::ifstream& in, std::uint64_t offset, std::uint64_t file_byt
     // header plus data padded to 8 bytes, computed modulo 2^64 as HDF5 does.
     const std::uint64_t need =
         index > 0 ? kObjectHeaderBytes + ((object_size + 7) & ~std::uint64_t{7}) : object_size;
+    const std::string object_name = "the global heap collection at byte " + std::to_string(offset) +
+                                    " holds an object (index " + std::to_string(index) + ", size " +
+                                    std::to_string(object_size) + ") that ";
     if (need == 0 || p + need <= p) {
-      return "the global heap collection at byte " + std::to_string(offset) +
-             " holds an object (index " + std::to_string(index) + ", size " +
-             std::to_string(object_size) +
-             ") that HDF5 1.10 would read forever; the file is "
-             "damaged";
+      return object_name + "HDF5 1.10 would read forever; the file is damaged";
+    }
+    // HDF5 copies an object's whole stored size out of the collection when a string is read:
+    // an object reaching past the collection's end would be copied from beyond its buffer.
+    if (index > 0 && (object_size > end - p - kObjectHeaderBytes || need > end - p)) {
+      return object_name + "reaches past the collection's end; the file is damaged";
     }
     p += need;
   }
@@ -62,7 +66,7 @@ std::string walk(std::ifstream& in, std::uint64_t offset, std::uint64_t file_byt
 
 }  // namespace
 
-std::string find_endless_global_heap(const std::filesystem::path& file, std::uintmax_t file_bytes) {
+std::string find_damaged_global_heap(const std::filesystem::path& file, std::uintmax_t file_bytes) {
   std::ifstream in(file, std::ios::binary);
   if (!in) return "";  // the caller has checked the file; HDF5 reports what it cannot read
   constexpr std::size_t kBlock = std::size_t{1} << 20;

@@ -242,7 +242,7 @@ class AttributeReader {
 RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::string& file_label,
                                  const fs::path& metadata_path, std::uintmax_t file_bytes) {
   // The string attributes h5py writes are variable-length, kept in the global heap.
-  if (const std::string problem = data_detail::find_endless_global_heap(path, file_bytes);
+  if (const std::string problem = data_detail::find_damaged_global_heap(path, file_bytes);
       !problem.empty()) {
     fail(file_label, "", problem);
   }

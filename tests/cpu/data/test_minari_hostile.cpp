@@ -475,11 +475,11 @@ TEST(LoadMinariHostile, RefusesNonRegularFilesByName) {
   EXPECT_THAT(load_error("/dev/zero"), HasSubstr("/dev/zero: is a character device"));
 }
 
-TEST(LoadMinariHostile, RefusesAGlobalHeapThatHdf5WouldReadForever) {
-  // The Minari 0.4 fixture keeps its spaces in variable-length string attributes, whose bytes
-  // live in a global heap collection. Its first object, patched to index 0 and size 0, makes
-  // HDF5 1.10's walk of the collection stop advancing (found by fuzz_minari_reader).
-  const fs::path dir = scratch("endless-heap");
+// The Minari 0.4 fixture with the first object of its global heap collection patched: the
+// collection holds the variable-length strings of the root attributes (the spaces).
+fs::path patched_heap(const std::string& name, std::uint16_t index, std::uint64_t size,
+                      std::size_t& heap) {
+  const fs::path dir = scratch(name);
   const fs::path file = dir / "data" / "main_data.hdf5";
   fs::copy_file(kFixtures / "minari04-acrobot-tiny" / "data" / "main_data.hdf5", file);
   std::string bytes;
@@ -487,17 +487,28 @@ TEST(LoadMinariHostile, RefusesAGlobalHeapThatHdf5WouldReadForever) {
     std::ifstream in(file, std::ios::binary);
     bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  const std::size_t heap = bytes.find("GCOL");
-  ASSERT_NE(heap, std::string::npos) << "the fixture has no global heap";
-  const std::size_t object = heap + 16;          // after the collection's 16-byte header
-  std::memset(bytes.data() + object, 0, 2);      // index 0
-  std::memset(bytes.data() + object + 8, 0, 8);  // size 0
+  heap = bytes.find("GCOL");
+  if (heap == std::string::npos) throw std::runtime_error("the fixture has no global heap");
+  const std::size_t object = heap + 16;  // after the collection's 16-byte header
+  std::memcpy(bytes.data() + object, &index, sizeof(index));  // both little-endian
+  std::memcpy(bytes.data() + object + 8, &size, sizeof(size));
   std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
-  EXPECT_THAT(load_error(dir),
-              AllOf(HasSubstr("main_data.hdf5"),
-                    HasSubstr("global heap collection at byte " + std::to_string(heap)),
-                    HasSubstr("would read forever")));
-  // The fixture itself passes the same check.
+  return dir;
+}
+
+TEST(LoadMinariHostile, RefusesGlobalHeapObjectsHdf5WouldMisread) {
+  // Found by fuzz_minari_reader: index 0 and size 0 make HDF5 1.10's walk of the collection
+  // stop advancing (a hang inside H5Aread); a size past the collection's end made H5Aread copy
+  // petabytes (a crash).
+  std::size_t heap = 0;
+  const std::string endless = load_error(patched_heap("endless-heap", 0, 0, heap));
+  EXPECT_THAT(endless, AllOf(HasSubstr("main_data.hdf5"),
+                             HasSubstr("global heap collection at byte " + std::to_string(heap)),
+                             HasSubstr("HDF5 1.10 would read forever")));
+  EXPECT_THAT(load_error(patched_heap("long-heap-object", 1, std::uint64_t{1} << 49, heap)),
+              AllOf(HasSubstr("holds an object (index 1, size 562949953421312)"),
+                    HasSubstr("reaches past the collection's end")));
+  // The fixture itself passes the same checks.
   EXPECT_NO_THROW(load_minari(kFixtures / "minari04-acrobot-tiny"));
 }
 
