@@ -2,11 +2,15 @@
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <iostream>
+#include <new>
 
 #include "gladius/version.hpp"
 #include "host/cli/commands.hpp"
+#include "host/data/hdf5_exit.hpp"
 
 int main(int argc, char** argv) {
+  // The driver closes every HDF5 file it writes; HDF5's own exit hook would only add noise.
+  gladius::data_detail::skip_hdf5_exit_cleanup();
   CLI::App app{"gladius " GLADIUS_VERSION_STRING
                ": Off-GLADIUS offline reinforcement learning on GPU and CPU"};
   app.set_version_flag("--version", GLADIUS_VERSION_STRING);
@@ -31,6 +35,12 @@ int main(int argc, char** argv) {
     // One line, like every other error of the driver.
     std::cerr << "gladius: error: " << e.what() << " (see 'gladius --help')\n";
     return e.get_exit_code() != 0 ? e.get_exit_code() : 2;
+  } catch (const std::bad_alloc&) {
+    // The readers turn their own allocation failures into messages naming the file; this is
+    // what is left: a run whose settings need more memory than the machine has.
+    std::cerr << "gladius: error: out of memory: the dataset, batch, network or number of "
+                 "replicas needs more memory than is available\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "gladius: error: " << e.what() << "\n";
     return 1;

@@ -1,5 +1,12 @@
 #include "host/core/config_json.hpp"
 
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "host/core/json_fields.hpp"
+
 namespace gladius {
 
 nlohmann::json config_to_json(const OffGladiusConfig& c) {
@@ -34,34 +41,61 @@ nlohmann::json config_to_json(const OffGladiusConfig& c) {
 }
 
 OffGladiusConfig config_from_json(const nlohmann::json& j) {
+  constexpr auto kInt = std::numeric_limits<int>::max();
+  constexpr auto kInt64 = std::numeric_limits<std::int64_t>::max();
   OffGladiusConfig c;
-  c.gamma = j.at("gamma").get<float>();
-  c.batch = j.at("batch").get<int>();
-  c.xi_steps = j.at("xi_steps").get<int>();
-  c.iterations = j.at("iterations").get<std::int64_t>();
-  c.hidden = j.at("hidden").get<std::vector<int>>();
-  c.init_gain = j.at("init_gain").get<float>();
-  c.adam.beta1 = j.at("adam_beta1").get<float>();
-  c.adam.beta2 = j.at("adam_beta2").get<float>();
-  c.adam.eps = j.at("adam_eps").get<float>();
-  c.schedule = j.at("schedule").get<std::string>() == "inverse_time" ? StepSchedule::kInverseTime
-                                                                     : StepSchedule::kConstant;
-  c.schedule_c2 = j.at("schedule_c2").get<float>();
-  c.log_every = j.at("log_every").get<std::int64_t>();
+  c.gamma = json_float(j, "gamma");
+  c.batch = json_integer<int>(j, "batch", std::numeric_limits<int>::min(), kInt);
+  c.xi_steps = json_integer<int>(j, "xi_steps", std::numeric_limits<int>::min(), kInt);
+  c.iterations = json_integer<std::int64_t>(j, "iterations", -kInt64 - 1, kInt64);
+  const nlohmann::json& hidden = json_member(j, "hidden");
+  if (!hidden.is_array()) throw std::invalid_argument("hidden must be a list of layer widths");
+  c.hidden.clear();
+  for (std::size_t i = 0; i < hidden.size(); ++i) {
+    const std::string key = "hidden[" + std::to_string(i) + "]";
+    c.hidden.push_back(json_integer<int>(nlohmann::json{{key, hidden[i]}}, key, 1, kInt));
+  }
+  c.init_gain = json_float(j, "init_gain");
+  c.adam.beta1 = json_float(j, "adam_beta1");
+  c.adam.beta2 = json_float(j, "adam_beta2");
+  c.adam.eps = json_float(j, "adam_eps");
+  const std::string schedule = json_string(j, "schedule");
+  if (schedule != "constant" && schedule != "inverse_time") {
+    throw std::invalid_argument("schedule is '" + schedule +
+                                "', expected constant or inverse_time");
+  }
+  c.schedule = schedule == "inverse_time" ? StepSchedule::kInverseTime : StepSchedule::kConstant;
+  c.schedule_c2 = json_float(j, "schedule_c2");
+  c.log_every = json_integer<std::int64_t>(j, "log_every", -kInt64 - 1, kInt64);
+  const nlohmann::json& replicas = json_member(j, "replicas");
+  if (!replicas.is_array()) throw std::invalid_argument("replicas must be a list");
   c.replicas.clear();
-  for (const auto& r : j.at("replicas")) {
-    ReplicaConfig rc{r.at("seed").get<std::uint64_t>(), r.at("lr_q").get<float>(),
-                     r.at("lr_xi").get<float>(), r.at("lambda").get<float>()};
+  for (const auto& entry : replicas) {
+    ReplicaConfig r;
+    r.seed =
+        json_integer<std::uint64_t>(entry, "seed", 0, std::numeric_limits<std::uint64_t>::max());
+    r.lr_q = json_float(entry, "lr_q");
+    r.lr_xi = json_float(entry, "lr_xi");
+    r.lambda = json_float(entry, "lambda");
     // The stabilisers came later: a record without them ran the paper's defaults.
-    rc.debias_weight = r.value("debias_weight", rc.debias_weight);
-    rc.huber = r.value("huber", rc.huber);
-    rc.abs_residual = r.value("abs_residual", rc.abs_residual);
-    rc.grad_clip = r.value("grad_clip", rc.grad_clip);
-    rc.weight_decay = r.value("weight_decay", rc.weight_decay);
-    rc.lr_decay = r.value("lr_decay", rc.lr_decay);
-    rc.init_bias = r.value("init_bias", rc.init_bias);
-    rc.init_bias_from_data = r.value("init_bias_from_data", rc.init_bias_from_data);
-    c.replicas.push_back(rc);
+    auto optional_float = [&](const char* key, float& out) {
+      if (entry.is_object() && entry.contains(key)) out = json_float(entry, key);
+    };
+    auto optional_bool = [&](const char* key, bool& out) {
+      if (!entry.is_object() || !entry.contains(key)) return;
+      if (!entry.at(key).is_boolean())
+        throw std::invalid_argument(std::string(key) + " must be true or false");
+      out = entry.at(key).get<bool>();
+    };
+    optional_float("debias_weight", r.debias_weight);
+    optional_float("huber", r.huber);
+    optional_bool("abs_residual", r.abs_residual);
+    optional_float("grad_clip", r.grad_clip);
+    optional_float("weight_decay", r.weight_decay);
+    optional_float("lr_decay", r.lr_decay);
+    optional_float("init_bias", r.init_bias);
+    optional_bool("init_bias_from_data", r.init_bias_from_data);
+    c.replicas.push_back(r);
   }
   return c;
 }
