@@ -190,33 +190,36 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
                                   std::to_string(seeds) + " runs past the largest seed, " +
                                   std::to_string(std::numeric_limits<std::uint64_t>::max()));
     }
-    c.replicas.clear();
-    for (float q : lr_q)
-      for (float x : lr_xi)
-        for (float l : lambda)
-          for (float dw : stab.debias_weight)
-            for (float hu : stab.huber)
-              for (float ab : stab.abs_residual)
-                for (float gc : stab.grad_clip)
-                  for (float wd : stab.weight_decay)
-                    for (float ld : stab.lr_decay)
-                      for (const std::optional<float>& ib : stab.init_bias)
-                        for (int s = 0; s < seeds; ++s) {
-                          ReplicaConfig r = base;
-                          r.seed = first_seed + static_cast<std::uint64_t>(s);
-                          r.lr_q = q;
-                          r.lr_xi = x;
-                          r.lambda = l;
-                          r.debias_weight = dw;
-                          r.huber = hu;
-                          r.abs_residual = ab != 0;
-                          r.grad_clip = gc;
-                          r.weight_decay = wd;
-                          r.lr_decay = ld;
-                          r.init_bias_from_data = !ib.has_value();
-                          r.init_bias = ib.value_or(0.0f);
-                          c.replicas.push_back(r);
-                        }
+    // Each list multiplies the grid; the first expanded varies slowest, the seed fastest.
+    std::vector<ReplicaConfig> replicas = {base};
+    auto expand = [&replicas](const auto& values, auto set) {
+      std::vector<ReplicaConfig> next;
+      for (const ReplicaConfig& r : replicas) {
+        for (const auto& v : values) {
+          ReplicaConfig x = r;
+          set(x, v);
+          next.push_back(x);
+        }
+      }
+      replicas = std::move(next);
+    };
+    expand(lr_q, [](ReplicaConfig& r, float v) { r.lr_q = v; });
+    expand(lr_xi, [](ReplicaConfig& r, float v) { r.lr_xi = v; });
+    expand(lambda, [](ReplicaConfig& r, float v) { r.lambda = v; });
+    expand(stab.debias_weight, [](ReplicaConfig& r, float v) { r.debias_weight = v; });
+    expand(stab.huber, [](ReplicaConfig& r, float v) { r.huber = v; });
+    expand(stab.abs_residual, [](ReplicaConfig& r, float v) { r.abs_residual = v != 0; });
+    expand(stab.grad_clip, [](ReplicaConfig& r, float v) { r.grad_clip = v; });
+    expand(stab.weight_decay, [](ReplicaConfig& r, float v) { r.weight_decay = v; });
+    expand(stab.lr_decay, [](ReplicaConfig& r, float v) { r.lr_decay = v; });
+    expand(stab.init_bias, [](ReplicaConfig& r, const std::optional<float>& v) {
+      r.init_bias_from_data = !v.has_value();
+      r.init_bias = v.value_or(0.0f);
+    });
+    std::vector<std::uint64_t> seed_list;
+    for (int s = 0; s < seeds; ++s) seed_list.push_back(first_seed + static_cast<std::uint64_t>(s));
+    expand(seed_list, [](ReplicaConfig& r, std::uint64_t v) { r.seed = v; });
+    c.replicas = std::move(replicas);
   }
   c.validate();
   return c;
