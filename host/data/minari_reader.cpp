@@ -26,6 +26,7 @@
 #include "host/data/hdf5_handle.hpp"
 #include "host/data/hdf5_storage.hpp"
 #include "host/data/hdf5_types.hpp"
+#include "host/data/hdf5_vlen_reference.hpp"
 #include "host/data/minari_spaces.hpp"
 
 namespace gladius {
@@ -144,11 +145,18 @@ RawMetadata read_metadata_json(const fs::path& path) {
 // many elements as the attribute's dataspace holds, at the size its datatype claims.
 class AttributeReader {
  public:
-  AttributeReader(hid_t object, std::string file, std::string where, std::uintmax_t file_bytes)
+  // `heap` (with the file's base address and address size) is what variable-length strings
+  // are checked against before HDF5 reads them; without it such a string is refused.
+  AttributeReader(hid_t object, std::string file, std::string where, std::uintmax_t file_bytes,
+                  const data_detail::GlobalHeapIndex* heap = nullptr, std::uint64_t base = 0,
+                  std::size_t address_bytes = 8)
       : object_(object),
         file_(std::move(file)),
         where_(std::move(where)),
-        file_bytes_(file_bytes) {}
+        file_bytes_(file_bytes),
+        heap_(heap),
+        base_(base),
+        address_bytes_(address_bytes) {}
 
   std::optional<std::string> string(const char* name) const {
     Hid attr = open(name);
@@ -160,6 +168,7 @@ class AttributeReader {
     }
     check_single_value(attr.get(), name, "one string");
     if (H5Tis_variable_str(type.get()) > 0) {
+      check_heap_reference(attr.get(), name);
       Hid mem(H5Tcopy(H5T_C_S1));
       const H5T_cset_t cset = H5Tget_cset(type.get());
       if (!mem || H5Tset_size(mem.get(), H5T_VARIABLE) < 0 ||
@@ -229,6 +238,18 @@ class AttributeReader {
                " values, expected " + expected);
     }
   }
+  // The string's stored reference must name a heap object of exactly its length: HDF5 sizes
+  // its buffer by the one and copies the other.
+  void check_heap_reference(hid_t attr, const char* name) const {
+    if (heap_ == nullptr) {
+      fail(file_, label(name), "is a variable-length string where gladius expects none");
+    }
+    const auto reference = data_detail::read_vlen_reference(attr, address_bytes_);
+    if (!reference) fail(file_, label(name), "cannot be read (its stored reference is unreadable)");
+    const std::string problem =
+        heap_->check_reference(base_ + reference->collection, reference->index, reference->length);
+    if (!problem.empty()) fail(file_, label(name), problem + "; the file is damaged");
+  }
   std::string label(const char* name) const {
     return (where_.empty() ? std::string("root") : where_) + " attribute " + name;
   }
@@ -237,16 +258,25 @@ class AttributeReader {
   std::string file_;
   std::string where_;
   std::uintmax_t file_bytes_;
+  const data_detail::GlobalHeapIndex* heap_;
+  std::uint64_t base_;
+  std::size_t address_bytes_;
 };
 
 RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::string& file_label,
                                  const fs::path& metadata_path, std::uintmax_t file_bytes) {
-  // The string attributes h5py writes are variable-length, kept in the global heap.
-  if (const std::string problem = data_detail::find_damaged_global_heap(path, file_bytes);
-      !problem.empty()) {
-    fail(file_label, "", problem);
+  // The string attributes h5py writes are variable-length, kept in the global heap: the heap
+  // is walked, and each string's reference checked against it, before HDF5 reads one.
+  const Hid create(H5Fget_create_plist(file));
+  std::size_t address_bytes = 0, length_bytes = 0;
+  hsize_t base = 0;
+  if (!create || H5Pget_sizes(create.get(), &address_bytes, &length_bytes) < 0 ||
+      H5Pget_userblock(create.get(), &base) < 0 || address_bytes < 2 || address_bytes > 8) {
+    fail(file_label, "", "its superblock cannot be read (is the file damaged?)");
   }
-  AttributeReader attrs(file, file_label, "", file_bytes);
+  const data_detail::GlobalHeapIndex heap(path, file_bytes, length_bytes);
+  if (!heap.problem().empty()) fail(file_label, "", heap.problem());
+  AttributeReader attrs(file, file_label, "", file_bytes, &heap, base, address_bytes);
   RawMetadata raw;
   raw.origin = file_label;
   auto obs = attrs.string("observation_space");

@@ -499,7 +499,7 @@ fs::path patched_heap(const std::string& name, std::uint16_t index, std::uint64_
 TEST(LoadMinariHostile, RefusesGlobalHeapObjectsHdf5WouldMisread) {
   // Found by fuzz_minari_reader: index 0 and size 0 make HDF5 1.10's walk of the collection
   // stop advancing (a hang inside H5Aread); a size past the collection's end made H5Aread copy
-  // petabytes (a crash).
+  // petabytes (a crash); so did a collection smaller than the format allows.
   std::size_t heap = 0;
   const std::string endless = load_error(patched_heap("endless-heap", 0, 0, heap));
   EXPECT_THAT(endless, AllOf(HasSubstr("main_data.hdf5"),
@@ -508,8 +508,59 @@ TEST(LoadMinariHostile, RefusesGlobalHeapObjectsHdf5WouldMisread) {
   EXPECT_THAT(load_error(patched_heap("long-heap-object", 1, std::uint64_t{1} << 49, heap)),
               AllOf(HasSubstr("holds an object (index 1, size 562949953421312)"),
                     HasSubstr("reaches past the collection's end")));
+  // A collection claiming only its header's 16 bytes made H5Aread copy an object it never
+  // decoded (a crash).
+  const fs::path small = scratch("small-heap");
+  fs::copy_file(kFixtures / "minari04-acrobot-tiny" / "data" / "main_data.hdf5",
+                small / "data" / "main_data.hdf5");
+  {
+    std::fstream file(small / "data" / "main_data.hdf5",
+                      std::ios::in | std::ios::out | std::ios::binary);
+    const std::uint64_t sixteen = 16;
+    file.seekp(static_cast<std::streamoff>(heap + 8));  // the collection's size
+    file.write(reinterpret_cast<const char*>(&sixteen), sizeof(sixteen));
+  }
+  EXPECT_THAT(load_error(small), HasSubstr("claims 16 bytes, less than the format's 4096"));
   // The fixture itself passes the same checks.
   EXPECT_NO_THROW(load_minari(kFixtures / "minari04-acrobot-tiny"));
+}
+
+TEST(LoadMinariHostile, RefusesAStringLongerThanItsStoredReference) {
+  // A Minari 0.4 root attribute as HDF5 writes it by default (a variable-length string whose
+  // bytes are a global heap object), with the length its reference records cut to 2: HDF5
+  // 1.10 would size its buffer by that length and copy the heap object's whole 112 bytes.
+  const fs::path dir = scratch("short-reference");
+  const fs::path file = dir / "data" / "main_data.hdf5";
+  const std::string space(112, 'x');
+  {
+    const Id f(H5Fcreate(file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
+    const Id type(H5Tcopy(H5T_C_S1));
+    H5Tset_size(type, H5T_VARIABLE);
+    const Id scalar(H5Screate(H5S_SCALAR));
+    const Id attr(H5Acreate2(f, "observation_space", type, scalar, H5P_DEFAULT, H5P_DEFAULT));
+    const char* text = space.c_str();
+    H5Awrite(attr, type, &text);
+  }
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  // The stored reference: length 112 (4 bytes), the collection's address (8), index 1 (4).
+  const std::uint64_t heap = bytes.find("GCOL");
+  ASSERT_NE(heap, std::string::npos);
+  std::string reference(16, '\0');
+  const std::uint32_t length = 112, index = 1;
+  std::memcpy(reference.data(), &length, 4);
+  std::memcpy(reference.data() + 4, &heap, 8);
+  std::memcpy(reference.data() + 12, &index, 4);
+  const std::size_t at = bytes.find(reference);
+  ASSERT_NE(at, std::string::npos) << "no stored reference to patch";
+  bytes[at] = 2;
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  EXPECT_THAT(load_error(dir),
+              AllOf(HasSubstr("main_data.hdf5: root attribute observation_space"),
+                    HasSubstr("records 2 bytes but its global heap object holds 112")));
 }
 
 // load_minari in a child process that runs as `nobody` when this test runs as root (root reads
