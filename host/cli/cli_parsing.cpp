@@ -78,4 +78,25 @@ std::vector<float> parse_nonnegative_list(const std::string& text, const std::st
   return parse_number_list(text, flag, true);
 }
 
+std::vector<std::optional<float>> parse_number_or_auto_list(const std::string& text,
+                                                            const std::string& flag) {
+  std::vector<std::optional<float>> values;
+  for (const std::string& part : split(text)) {
+    if (part == "auto") {
+      values.emplace_back(std::nullopt);
+      continue;
+    }
+    double value = 0;
+    if (!parse_exactly(part, value) || !std::isfinite(value) ||
+        std::abs(value) > std::numeric_limits<float>::max()) {
+      throw std::invalid_argument(flag + " '" + text +
+                                  "' is invalid: expected numbers (each finite and within a "
+                                  "float's range) or auto, separated by commas");
+    }
+    values.push_back(static_cast<float>(value));
+  }
+  if (values.empty()) throw std::invalid_argument(flag + " needs at least one value");
+  return values;
+}
+
 }  // namespace gladius::cli

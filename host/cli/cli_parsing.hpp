@@ -1,6 +1,7 @@
 // Parsing of list-valued command-line arguments ("128,128", "none", "3e-4,1e-3").
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,5 +13,9 @@ std::vector<int> parse_hidden(const std::string& text, const std::string& flag);
 std::vector<float> parse_positive_list(const std::string& text, const std::string& flag);
 // "0,0.5,1": finite numbers >= 0 (a stabiliser's grid, 0 being "off"). Throws naming `flag`.
 std::vector<float> parse_nonnegative_list(const std::string& text, const std::string& flag);
+// "auto,0,-10": each entry a finite number within a float's range, or "auto" (nullopt).
+// Throws naming `flag`.
+std::vector<std::optional<float>> parse_number_or_auto_list(const std::string& text,
+                                                            const std::string& flag);
 
 }  // namespace gladius::cli

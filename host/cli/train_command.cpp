@@ -77,33 +77,6 @@ struct StabiliserLists {
   bool any = false;
 };
 
-// "auto,0,-10": each entry a number or auto (the dataset's mean reward / (1 - gamma)).
-std::vector<std::optional<float>> parse_init_bias(const std::string& text) {
-  std::vector<std::optional<float>> values;
-  std::stringstream in(text);
-  std::string part;
-  while (std::getline(in, part, ',')) {
-    if (part == "auto") {
-      values.emplace_back(std::nullopt);
-      continue;
-    }
-    std::size_t used = 0;
-    double v = 0;
-    try {
-      v = std::stod(part, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != part.size() || !std::isfinite(v)) {
-      throw std::invalid_argument("--init-bias '" + text +
-                                  "' is invalid: expected numbers or auto, comma-separated");
-    }
-    values.emplace_back(static_cast<float>(v));
-  }
-  if (values.empty()) throw std::invalid_argument("--init-bias needs at least one value");
-  return values;
-}
-
 StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& base) {
   StabiliserLists l;
   auto list = [&](const std::string& text, const char* flag, float fallback) {
@@ -127,7 +100,7 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
     l.init_bias = {base.init_bias_from_data ? std::nullopt : std::optional<float>(base.init_bias)};
   } else {
     l.any = true;
-    l.init_bias = parse_init_bias(o.init_bias);
+    l.init_bias = parse_number_or_auto_list(o.init_bias, "--init-bias");
   }
   return l;
 }
