@@ -119,9 +119,27 @@ void BM_OffGladiusIteration(benchmark::State& state) {
                          benchmark::Counter::kIsRate);
 }
 
+// The LunarLander paper config (R = 1) on `threads` threads and 1M transitions, as
+// bench/pytorch_reference.py --device cpu runs it; bench/cpu_vs_pytorch.py runs the two side by
+// side.
+void BM_LunarLanderIteration(benchmark::State& state) {
+  const PaperShape& shape = kShapes[2];
+  auto backend = make_cpu_backend(static_cast<int>(state.range(0)));
+  const Dataset data = random_dataset(shape, 1000000);
+  OffGladiusTrainer trainer(*backend, data, OffGladiusConfig::paper_defaults(shape.env));
+  trainer.train(5);  // warm-up
+  for (auto _ : state) trainer.train(1);
+  trainer.read_metrics();
+  state.SetLabel(backend->name());
+  state.counters["it/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
 BENCHMARK(BM_MlpForward)->ArgsProduct({{0, 1, 2}, {1024, 2048}})->UseRealTime();
 BENCHMARK(BM_MlpBackward)->ArgsProduct({{0, 1, 2}, {1024, 2048}})->UseRealTime();
 BENCHMARK(BM_OffGladiusIteration)->ArgsProduct({{0, 1, 2}, {1, 5}})->UseRealTime()->MinTime(2.0);
+// threads 0: the backend's default, every core this process may use.
+BENCHMARK(BM_LunarLanderIteration)->ArgName("threads")->Arg(1)->Arg(0)->UseRealTime()->MinTime(3.0);
 
 }  // namespace
 }  // namespace gladius

@@ -7,8 +7,11 @@ gradient (L = mean [(r + g m V(s') - Q(s)[a])^2 - g^2 (m V(s') - xi(s)[a])^2], g
 through both Q(s) and V(s'), xi frozen). Synthetic data of the paper's size (1M transitions)
 lives on the GPU. Modes: eager, CUDA graph (torch.cuda.graph with capturable Adam) and
 torch.compile. Prints one JSON object per (config, mode) with it/s, then a JSON list.
+With --device cpu the same iteration runs eagerly on the CPU with --threads intra-op threads
+(bench/cpu_vs_pytorch.sh runs it beside the gladius CPU backend).
 
     python3 bench/pytorch_reference.py [--iterations 200] [--modes eager,graph,compile]
+    python3 bench/pytorch_reference.py --device cpu --threads 2 --modes eager --envs LunarLander-v3
 """
 import argparse
 import json
@@ -95,9 +98,14 @@ class OffGladius:
         return self.descent_step()
 
 
-def time_iterations(step, iterations, warmup=20):
+def time_iterations(step, iterations, device, warmup=20):
     for _ in range(warmup):
         step()
+    if device.type == "cpu":
+        start = time.perf_counter()
+        for _ in range(iterations):
+            step()
+        return iterations / (time.perf_counter() - start)
     torch.cuda.synchronize()
     start, stop = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
     start.record()
@@ -108,8 +116,7 @@ def time_iterations(step, iterations, warmup=20):
     return iterations / (start.elapsed_time(stop) * 1e-3)
 
 
-def run(env, mode, iterations):
-    device = torch.device("cuda")
+def run(env, mode, iterations, device):
     torch.manual_seed(0)
     algo = OffGladius(env, device, capturable=(mode == "graph"))
     if mode == "eager":
@@ -132,7 +139,7 @@ def run(env, mode, iterations):
         step = graph.replay
     else:
         raise ValueError(mode)
-    its = time_iterations(step, iterations)
+    its = time_iterations(step, iterations, device)
     return {
         "impl": "pytorch",
         "env": env,
@@ -142,8 +149,18 @@ def run(env, mode, iterations):
         "hidden": list(HIDDEN),
         "xi_steps": CONFIGS[env][2],
         "torch": torch.__version__,
-        "device": torch.cuda.get_device_name(),
+        "device": torch.cuda.get_device_name() if device.type == "cuda" else "cpu",
+        "threads": torch.get_num_threads(),
+        "blas": blas_name() if device.type == "cpu" else "cublas",
     }
+
+
+def blas_name():
+    config = torch.__config__.show()
+    for name in ("mkl", "openblas", "blis", "eigen"):
+        if f"BLAS_INFO={name}" in config:
+            return name
+    return "unknown"
 
 
 def main():
@@ -151,13 +168,18 @@ def main():
     parser.add_argument("--iterations", type=int, default=200)
     parser.add_argument("--modes", default="eager,graph,compile")
     parser.add_argument("--envs", default=",".join(CONFIGS))
+    parser.add_argument("--device", default="cuda", choices=("cuda", "cpu"))
+    parser.add_argument("--threads", type=int, default=0, help="CPU intra-op threads (0: torch's)")
     args = parser.parse_args()
+    if args.threads > 0:
+        torch.set_num_threads(args.threads)
+    device = torch.device(args.device)
     results = []
     for env in args.envs.split(","):
         for mode in args.modes.split(","):
             t0 = time.time()
             try:
-                result = run(env, mode, args.iterations)
+                result = run(env, mode, args.iterations, device)
             except Exception as error:  # one broken mode must not hide the others
                 result = {"impl": "pytorch", "env": env, "mode": mode, "error": repr(error)}
             result["wall_s"] = time.time() - t0

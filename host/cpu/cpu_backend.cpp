@@ -1,28 +1,40 @@
-// The CPU backend: the Backend operations on host memory with the Eigen reference kernels.
-// Replicas are independent, so they run in parallel over OpenMP threads; a single replica
-// lets Eigen's matrix products use the threads instead.
+// The CPU backend: the Backend operations on host memory (docs/DESIGN.md §2.2, §4). Every
+// operation is a set of tasks on one persistent thread pool (thread_pool.hpp): the MLP passes
+// run chunks of rows through all layers with no barrier between layers (mlp_chunks.hpp), on a
+// register-blocked product chosen for the CPU at construction (gemm_kernels.hpp: AVX2 + FMA, or
+// plain C++); the ξ step is one pass of forward, loss and backward per chunk; replicas are tasks
+// beside the chunks. No operation allocates once its buffers have reached their size.
 #include <omp.h>
 
-#include <Eigen/Core>
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <new>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "gladius/adam.hpp"
 #include "gladius/backend.hpp"
 #include "gladius/philox.hpp"
+#include "gladius/soft_bellman.hpp"
+#include "host/cpu/adam_kernels.hpp"
 #include "host/cpu/cql_reference.hpp"
-#include "host/cpu/mlp_reference.hpp"
+#include "host/cpu/gemm_kernels.hpp"
+#include "host/cpu/mlp_chunks.hpp"
 #include "host/cpu/optidice_reference.hpp"
 #include "host/cpu/soft_bellman_reference.hpp"
+#include "host/cpu/thread_pool.hpp"
 
 namespace gladius {
 namespace {
 
-constexpr std::ptrdiff_t kParallelAdamFloats = 1 << 16;
+// Adam's floats per task: small networks take one task (no hand-off), large ones spread.
+constexpr std::size_t kAdamFloatsPerTask = 1 << 16;
+// Floats of a gradient per reduce task.
+constexpr std::size_t kReduceFloatsPerTask = 4096;
+// At most this many weight-gradient slices exist at once; more replicas run in groups.
+constexpr int kMaxSlices = 256;
 
 void require(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("cpu backend: ") + what);
@@ -30,13 +42,18 @@ void require(bool ok, const char* what) {
 
 class CpuBackend final : public Backend {
  public:
-  explicit CpuBackend(int threads) : threads_(threads > 0 ? threads : omp_get_max_threads()) {
-    Eigen::setNbThreads(threads_);
-  }
+  // threads = 0: OpenMP's default, the cores this process may run on (or OMP_NUM_THREADS).
+  explicit CpuBackend(int threads)
+      : threads_(threads > 0 ? threads : std::max(1, omp_get_max_threads())),
+        pool_(threads_),
+        gemm_(cpu::best_gemm()),
+        adam_(cpu::best_adam()),
+        scratch_(static_cast<std::size_t>(threads_)) {}
 
   BackendKind kind() const override { return BackendKind::kCpu; }
   std::string name() const override {
-    return "cpu (Eigen, " + std::to_string(threads_) + " threads)";
+    return std::string("cpu (") + (cpu::cpu_has_avx2_fma() ? "AVX2 + FMA" : "portable") + ", " +
+           std::to_string(threads_) + " threads)";
   }
 
   DeviceBuffer allocate(std::size_t bytes) override {
@@ -71,10 +88,14 @@ class CpuBackend final : public Backend {
             "mlp_forward got a null array");
     const std::size_t hidden_stride = static_cast<std::size_t>(rows) * layout.hidden_total();
     const std::size_t out_stride = static_cast<std::size_t>(rows) * layout.spec().output_dim;
-    for_replicas(replicas, [&](int r) {
-      cpu::mlp_forward_reference<float>(layout, rows, params + r * layout.stride(),
-                                        input + r * input_replica_stride,
-                                        hidden + r * hidden_stride, output + r * out_stride);
+    pack(layout, replicas, params, /*backward=*/false, false);
+    const int chunks = cpu::chunk_count(rows);
+    pool_.run(replicas * chunks, [&](int task, int /*thread*/) {
+      const int r = task / chunks, c = task % chunks;
+      const int row0 = c * cpu::kChunkRows;
+      cpu::forward_chunk(gemm_, layout, packed_[r], params + r * layout.stride(), rows, row0,
+                         std::min(cpu::kChunkRows, rows - row0), input + r * input_replica_stride,
+                         hidden + r * hidden_stride, output + r * out_stride);
     });
   }
 
@@ -87,13 +108,63 @@ class CpuBackend final : public Backend {
     const std::size_t hidden_stride = static_cast<std::size_t>(rows) * layout.hidden_total();
     const std::size_t out_stride = static_cast<std::size_t>(rows) * layout.spec().output_dim;
     const std::size_t in_stride = static_cast<std::size_t>(rows) * layout.spec().input_dim;
-    for_replicas(replicas, [&](int r) {
-      cpu::mlp_backward_reference<float>(
-          layout, rows, params + r * layout.stride(), input + r * input_replica_stride,
-          hidden + r * hidden_stride, grad_output + r * out_stride,
-          grad_params + r * layout.stride(),
-          grad_input == nullptr ? nullptr : grad_input + r * in_stride);
-    });
+    pack(layout, replicas, params, /*backward=*/true, grad_input != nullptr);
+    backward_passes(layout, replicas, rows, grad_params,
+                    [&](int r, int row0, int count, float* slice, cpu::ChunkScratch& s) {
+                      cpu::backward_chunk(
+                          gemm_, layout, packed_[r], rows, row0, count,
+                          input + r * input_replica_stride, hidden + r * hidden_stride,
+                          grad_output + r * out_stride, slice,
+                          grad_input == nullptr ? nullptr : grad_input + r * in_stride, s);
+                    });
+  }
+
+  // Forward, ascent loss and backward of each chunk in one task (the composition of the
+  // default, with the same numbers: the loss rows are summed in row order as ascent_batch does).
+  void ascent_gradient(const MlpLayout& layout, const float* params, const float* input,
+                       std::size_t input_replica_stride, float* hidden, float* output,
+                       const AscentArgs& a, float* grad_params) override {
+    require_ascent_gradient_buffers(layout, output, a);
+    require_ascent(a);
+    require(params && input && output && grad_params && (hidden || layout.hidden_total() == 0),
+            "ascent_gradient got a null array");
+    const int replicas = a.replicas, rows = a.batch;
+    const std::size_t width = static_cast<std::size_t>(a.actions);
+    const std::size_t rows_z = static_cast<std::size_t>(rows);
+    const std::size_t hidden_stride = rows_z * layout.hidden_total();
+    const std::size_t q_next_stride =
+        a.q_next_replica_stride != 0 ? a.q_next_replica_stride : rows_z * width;
+    pack(layout, replicas, params, /*backward=*/true, false);
+    row_losses_.resize(static_cast<std::size_t>(replicas) * rows_z);
+    const float scale = 1.0f / static_cast<float>(rows);
+    backward_passes(layout, replicas, rows, grad_params,
+                    [&](int r, int row0, int count, float* slice, cpu::ChunkScratch& s) {
+                      const float* x = input + r * input_replica_stride;
+                      float* h = hidden + r * hidden_stride;
+                      float* xi = output + r * rows_z * width;
+                      cpu::forward_chunk(gemm_, layout, packed_[r], params + r * layout.stride(),
+                                         rows, row0, count, x, h, xi);
+                      const float* q_next = a.q_next + r * q_next_stride;
+                      const std::int32_t* action = a.action + r * rows_z;
+                      const float* mask = a.mask + r * rows_z;
+                      float* grad_xi = a.grad_xi + r * rows_z * width;
+                      float* losses = row_losses_.data() + r * rows_z;
+                      for (int i = row0; i < row0 + count; ++i) {
+                        const std::size_t row = static_cast<std::size_t>(i) * width;
+                        losses[i] = ascent_row<float>(q_next + row, xi + row, a.actions, action[i],
+                                                      mask[i], a.lambda[r], scale, grad_xi + row);
+                      }
+                      cpu::backward_chunk(gemm_, layout, packed_[r], rows, row0, count, x, h,
+                                          grad_xi, slice, nullptr, s);
+                    });
+    for (int r = 0; r < replicas; ++r) {
+      float loss = 0;
+      const float* losses = row_losses_.data() + r * rows_z;
+      for (std::size_t i = 0; i < rows_z; ++i) loss += losses[i];
+      float* m = a.metrics + r * kNumMetrics;
+      m[kAscentLossSum] += loss * scale;
+      m[kAscentSteps] += 1.0f;
+    }
   }
 
   void soft_bellman_descent(const DescentArgs& a) override {
@@ -118,14 +189,11 @@ class CpuBackend final : public Backend {
   }
 
   void soft_bellman_ascent(const AscentArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "soft_bellman_ascent needs replicas, batch > 0 and 1 <= actions <= 64");
+    require_ascent(a);
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t width = static_cast<std::size_t>(a.actions);
     const std::size_t q_next_stride =
         a.q_next_replica_stride != 0 ? a.q_next_replica_stride : rows * width;
-    require(q_next_stride >= rows * width,
-            "soft_bellman_ascent needs q_next_replica_stride = 0 or >= batch * actions");
     for_replicas(a.replicas, [&](int r) {
       const float loss = cpu::ascent_batch<float>(
           a.batch, a.actions, a.lambda[r], a.q_next + r * q_next_stride, a.xi + r * rows * width,
@@ -189,20 +257,29 @@ class CpuBackend final : public Backend {
     const long long clock = *a.schedule_clock + 1;
     const float bias1 = adam_bias_correction(a.config.beta1, t);
     const float bias2 = adam_bias_correction(a.config.beta2, t);
-    const auto n = static_cast<std::ptrdiff_t>(a.stride);
-    for (int r = 0; r < a.replicas; ++r) {
+    const std::size_t pieces = (a.stride + kAdamFloatsPerTask - 1) / kAdamFloatsPerTask;
+    pool_.run(a.replicas * static_cast<int>(pieces), [&](int task, int /*thread*/) {
+      const int r = task / static_cast<int>(pieces);
+      const std::size_t begin =
+          static_cast<std::size_t>(task % static_cast<int>(pieces)) * kAdamFloatsPerTask;
       const StepSize& s = a.step_size[r];
-      const float lr = scheduled_step_size(s.c1, s.c2, s.inverse_time, clock);
-      const std::size_t base = r * a.stride;
-      // Threads pay off only for large buffers; small networks stay on one.
-      const int threads = n >= kParallelAdamFloats ? threads_ : 1;
-#pragma omp parallel for num_threads(threads) schedule(static)
-      for (std::ptrdiff_t i = 0; i < n; ++i) {
-        const std::size_t k = base + static_cast<std::size_t>(i);
-        adam_update<float>(a.params[k], a.m[k], a.v[k], a.grads[k], lr, a.config.beta1,
-                           a.config.beta2, a.config.eps, bias1, bias2, s.grad_clip, s.weight_decay);
-      }
-    }
+      const std::size_t k = r * a.stride + begin;
+      cpu::AdamRange range;
+      range.params = a.params + k;
+      range.m = a.m + k;
+      range.v = a.v + k;
+      range.grads = a.grads + k;
+      range.count = std::min(kAdamFloatsPerTask, a.stride - begin);
+      range.lr = scheduled_step_size(s.c1, s.c2, s.inverse_time, clock);
+      range.beta1 = a.config.beta1;
+      range.beta2 = a.config.beta2;
+      range.eps = a.config.eps;
+      range.bias1 = bias1;
+      range.bias2 = bias2;
+      range.grad_clip = s.grad_clip;
+      range.weight_decay = s.weight_decay;
+      adam_(range);
+    });
     *a.step = t;
   }
 
@@ -216,9 +293,11 @@ class CpuBackend final : public Backend {
     const std::size_t streams = static_cast<std::size_t>(a.streams);
     const std::size_t replicas = static_cast<std::size_t>(a.replicas);
     const std::int64_t iteration = *a.iteration;
-    for (std::size_t r = 0; r < replicas; ++r) {
+    pool_.run(static_cast<int>(replicas * streams), [&](int task, int /*thread*/) {
+      const std::size_t r = static_cast<std::size_t>(task) / streams;
+      const std::size_t j = static_cast<std::size_t>(task) % streams;
       float* pair = a.obs_pair + r * 2 * streams * batch * dim;
-      for (std::size_t j = 0; j < streams; ++j) {
+      {
         float* s = pair + j * batch * dim;
         float* s_next = pair + (streams + (j + 1) % streams) * batch * dim;
         const std::size_t meta = (j * replicas + r) * batch;
@@ -234,12 +313,10 @@ class CpuBackend final : public Backend {
           a.mask[meta + i] = d.mask[k];
         }
       }
-    }
+    });
   }
 
-  void increment(std::int64_t* counter) override {
-    ++*counter;
-  }
+  void increment(std::int64_t* counter) override { ++*counter; }
 
   void repeat(std::string_view /*key*/, const std::function<void()>& body,
               std::int64_t times) override {
@@ -247,21 +324,73 @@ class CpuBackend final : public Backend {
   }
 
  private:
-  void release(void* data) noexcept override {
-    std::free(data);
-  }
+  void release(void* data) noexcept override { std::free(data); }
 
+  // Replicas are pool tasks; one replica runs on the calling thread.
   template <class F>
   void for_replicas(int replicas, const F& f) {
-    if (replicas == 1 || threads_ == 1) {
-      for (int r = 0; r < replicas; ++r) f(r);
-      return;
+    pool_.run(replicas, [&](int r, int /*thread*/) { f(r); });
+  }
+
+  static void require_ascent(const AscentArgs& a) {
+    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
+            "soft_bellman_ascent needs replicas, batch > 0 and 1 <= actions <= 64");
+    const std::size_t block = static_cast<std::size_t>(a.batch) * a.actions;
+    require(a.q_next_replica_stride == 0 || a.q_next_replica_stride >= block,
+            "soft_bellman_ascent needs q_next_replica_stride = 0 or >= batch * actions");
+  }
+
+  // Packs every replica's weights for the next pass (one task per replica).
+  void pack(const MlpLayout& layout, int replicas, const float* params, bool backward,
+            bool first_layer) {
+    if (packed_.size() < static_cast<std::size_t>(replicas)) packed_.resize(replicas);
+    pool_.run(replicas, [&](int r, int /*thread*/) {
+      const float* p = params + r * layout.stride();
+      packed_[r].pack_forward(layout, p);
+      if (backward) packed_[r].pack_backward(layout, p, first_layer);
+    });
+  }
+
+  // Runs chunk(r, row0, count, slice, scratch) for every chunk of every replica, each writing
+  // the chunk's gradient slice, then reduces each replica's slices in chunk order into
+  // grad_params (replica r at r * stride). Replicas go in groups so that at most kMaxSlices
+  // slices exist at once.
+  template <class Chunk>
+  void backward_passes(const MlpLayout& layout, int replicas, int rows, float* grad_params,
+                       const Chunk& chunk) {
+    const std::size_t stride = layout.stride();
+    const int chunks = cpu::chunk_count(rows);
+    const int group = std::max(1, std::min(replicas, kMaxSlices / chunks));
+    const std::size_t slice_floats = static_cast<std::size_t>(group) * chunks * stride;
+    if (slices_.size() < slice_floats) slices_.resize(slice_floats);
+    for (auto& s : scratch_) s.reserve_for(layout);
+    const int pieces = static_cast<int>((stride + kReduceFloatsPerTask - 1) / kReduceFloatsPerTask);
+    for (int first = 0; first < replicas; first += group) {
+      const int n = std::min(group, replicas - first);
+      pool_.run(n * chunks, [&](int task, int thread) {
+        const int g = task / chunks, c = task % chunks;
+        const int row0 = c * cpu::kChunkRows;
+        chunk(first + g, row0, std::min(cpu::kChunkRows, rows - row0),
+              slices_.data() + static_cast<std::size_t>(task) * stride, scratch_[thread]);
+      });
+      pool_.run(n * pieces, [&](int task, int /*thread*/) {
+        const int g = task / pieces;
+        const std::size_t begin = static_cast<std::size_t>(task % pieces) * kReduceFloatsPerTask;
+        cpu::reduce_slices(slices_.data() + static_cast<std::size_t>(g) * chunks * stride, chunks,
+                           stride, begin, std::min(stride, begin + kReduceFloatsPerTask),
+                           grad_params + static_cast<std::size_t>(first + g) * stride);
+      });
     }
-#pragma omp parallel for num_threads(threads_) schedule(static)
-    for (int r = 0; r < replicas; ++r) f(r);
   }
 
   int threads_;
+  cpu::ThreadPool pool_;
+  cpu::GemmFunction gemm_;
+  cpu::AdamFunction adam_;
+  std::vector<cpu::ChunkScratch> scratch_;  // one per pool thread
+  std::vector<cpu::PackedWeights> packed_;  // one per replica
+  std::vector<float> slices_;               // weight-gradient slices of a backward
+  std::vector<float> row_losses_;           // the ascent loss of every row
 };
 
 }  // namespace

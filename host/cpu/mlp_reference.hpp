@@ -1,4 +1,8 @@
-// The CPU reference MLP (Eigen), templated on the scalar so that tests run it in float64.
+// The CPU reference MLP, templated on the scalar so that tests run it in float64 (Eigen). In
+// float32 it is the CPU backend's own MLP (mlp_chunks.hpp: the register-blocked product over
+// 128-row chunks, one thread), so the backend, the host MLP of evaluation and PPO, and this
+// reference give the same bits; tests/cpu/core/test_cpu_mlp_kernels.cpp checks that float32 MLP
+// against the float64 one.
 //
 // Forward, for layer l with weights W (out x in, row-major) and bias b:
 //   Y = X W^T + b, then ReLU on every hidden layer (not the output layer).
@@ -7,10 +11,13 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cstddef>
+#include <type_traits>
 #include <vector>
 
 #include "gladius/mlp.hpp"
+#include "host/cpu/mlp_chunks.hpp"
 
 namespace gladius::cpu {
 
@@ -26,6 +33,10 @@ using RowMap = Eigen::Map<RowMatrix<T>>;
 template <class T>
 void mlp_forward_reference(const MlpLayout& layout, int rows, const T* params, const T* input,
                            T* hidden, T* output) {
+  if constexpr (std::is_same_v<T, float>) {
+    forward_rows(layout, rows, params, input, hidden, output);
+    return;
+  }
   const T* x = input;
   const int last = layout.num_layers() - 1;
   for (int l = 0; l <= last; ++l) {
@@ -47,6 +58,10 @@ void mlp_forward_reference(const MlpLayout& layout, int rows, const T* params, c
 template <class T>
 void mlp_backward_reference(const MlpLayout& layout, int rows, const T* params, const T* input,
                             const T* hidden, const T* grad_output, T* grad_params, T* grad_input) {
+  if constexpr (std::is_same_v<T, float>) {
+    backward_rows(layout, rows, params, input, hidden, grad_output, grad_params, grad_input);
+    return;
+  }
   std::fill(grad_params, grad_params + layout.stride(), T(0));
   const int last = layout.num_layers() - 1;
   RowMatrix<T> g = ConstRowMap<T>(grad_output, rows, layout.layers()[last].out);
