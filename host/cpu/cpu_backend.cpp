@@ -293,25 +293,39 @@ class CpuBackend final : public Backend {
     const std::size_t streams = static_cast<std::size_t>(a.streams);
     const std::size_t replicas = static_cast<std::size_t>(a.replicas);
     const std::int64_t iteration = *a.iteration;
+    sample_rows_.resize(replicas * streams * batch);
     pool_.run(static_cast<int>(replicas * streams), [&](int task, int /*thread*/) {
       const std::size_t r = static_cast<std::size_t>(task) / streams;
       const std::size_t j = static_cast<std::size_t>(task) % streams;
       float* pair = a.obs_pair + r * 2 * streams * batch * dim;
-      {
-        float* s = pair + j * batch * dim;
-        float* s_next = pair + (streams + (j + 1) % streams) * batch * dim;
-        const std::size_t meta = (j * replicas + r) * batch;
-        const auto stream = static_cast<std::uint32_t>(a.stream + j);
-        for (std::size_t i = 0; i < batch; ++i) {
-          const std::size_t k =
-              sample_index(a.seeds[r], iteration, stream, static_cast<std::uint32_t>(i),
-                           static_cast<std::uint32_t>(d.size));
-          std::memcpy(s + i * dim, d.obs + k * dim, dim * sizeof(float));
-          std::memcpy(s_next + i * dim, d.next_obs + k * dim, dim * sizeof(float));
-          a.action[meta + i] = d.action[k];
-          a.reward[meta + i] = d.reward[k];
-          a.mask[meta + i] = d.mask[k];
+      float* s = pair + j * batch * dim;
+      float* s_next = pair + (streams + (j + 1) % streams) * batch * dim;
+      const std::size_t meta = (j * replicas + r) * batch;
+      const auto stream = static_cast<std::uint32_t>(a.stream + j);
+      // The indices first, then the gather with the rows a few draws ahead already requested:
+      // the dataset is far larger than the caches, so each row is a cache miss, and prefetching
+      // lets the misses overlap instead of queueing one behind another.
+      std::uint32_t* rows = sample_rows_.data() + static_cast<std::size_t>(task) * batch;
+      for (std::size_t i = 0; i < batch; ++i) {
+        rows[i] = sample_index(a.seeds[r], iteration, stream, static_cast<std::uint32_t>(i),
+                               static_cast<std::uint32_t>(d.size));
+      }
+      constexpr std::size_t kAhead = 16;
+      for (std::size_t i = 0; i < batch; ++i) {
+        if (i + kAhead < batch) {
+          const std::size_t ahead = rows[i + kAhead];
+          __builtin_prefetch(d.obs + ahead * dim);
+          __builtin_prefetch(d.next_obs + ahead * dim);
+          __builtin_prefetch(d.action + ahead);
+          __builtin_prefetch(d.reward + ahead);
+          __builtin_prefetch(d.mask + ahead);
         }
+        const std::size_t k = rows[i];
+        std::copy_n(d.obs + k * dim, dim, s + i * dim);
+        std::copy_n(d.next_obs + k * dim, dim, s_next + i * dim);
+        a.action[meta + i] = d.action[k];
+        a.reward[meta + i] = d.reward[k];
+        a.mask[meta + i] = d.mask[k];
       }
     });
   }
@@ -391,6 +405,7 @@ class CpuBackend final : public Backend {
   std::vector<cpu::PackedWeights> packed_;  // one per replica
   std::vector<float> slices_;               // weight-gradient slices of a backward
   std::vector<float> row_losses_;           // the ascent loss of every row
+  std::vector<std::uint32_t> sample_rows_;  // the sampler's dataset rows
 };
 
 }  // namespace

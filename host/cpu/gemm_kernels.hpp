@@ -34,13 +34,28 @@ struct GemmArgs {
   int m = 0, n = 0, k = 0;
   const float* a = nullptr;  // a(i, k) = a[i * a_row + k * a_col]
   std::ptrdiff_t a_row = 0, a_col = 0;
-  const float* packed_b = nullptr;  // pack_panels of the K x N matrix B
+  // B in column panels of 8: b(k, n) = packed_b[(n / 8) * b_panel + k * b_k + n % 8]. For
+  // pack_panels' form b_k = 8 and b_panel = 8 K (packed_layout()); a row-major B with a multiple
+  // of 8 columns can be read in place with b_k = ldb and b_panel = 8 (row_major_layout()).
+  const float* packed_b = nullptr;
+  std::ptrdiff_t b_k = 0, b_panel = 0;
   float* c = nullptr;               // M x N, row stride ldc
   std::ptrdiff_t ldc = 0;
   Epilogue epilogue = Epilogue::kStore;
   const float* bias = nullptr;
   const float* mask = nullptr;
   std::ptrdiff_t ldmask = 0;
+
+  void packed_layout(const float* packed) {
+    packed_b = packed;
+    b_k = kPanelWidth;
+    b_panel = static_cast<std::ptrdiff_t>(k) * kPanelWidth;
+  }
+  void row_major_layout(const float* b, std::ptrdiff_t ldb) {
+    packed_b = b;
+    b_k = ldb;
+    b_panel = kPanelWidth;
+  }
 };
 
 using GemmFunction = void (*)(const GemmArgs&);

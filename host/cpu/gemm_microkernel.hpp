@@ -4,9 +4,9 @@
 // unnamed namespace; the templates are static, so instantiations for different instruction sets
 // never meet at link time.
 //
-// Blocking: an MR x (8 NV) block of C lives in registers (MR <= 6 rows, NV <= 2 panels: 12
-// accumulators, 2 panel loads and 1 broadcast in AVX2's 16 registers) while k runs over all of
-// K; column panels are the outer loop, so one or two panels of B (K x 16 floats) stay in L1
+// Blocking: an MR x (8 NV) block of C lives in registers (6 x 2 panels or 12 x 1 panel: 12
+// accumulators, the panel loads and 1 broadcast in AVX2's 16 registers) while k runs over all
+// of K; column panels are the outer loop, so one or two panels of B (K x 16 floats) stay in L1
 // while the row blocks of A stream past.
 #pragma once
 
@@ -19,20 +19,19 @@ static void gemm_block(const gladius::cpu::GemmArgs& g, int row0, int panel0, in
   using V = typename Isa::V;
   constexpr int W = gladius::cpu::kPanelWidth;
   V acc[MR][NV];
-#pragma GCC unroll 8
+#pragma GCC unroll 12
   for (int i = 0; i < MR; ++i) {
 #pragma GCC unroll 2
     for (int j = 0; j < NV; ++j) acc[i][j] = Isa::zero();
   }
-  const std::ptrdiff_t panel_floats = static_cast<std::ptrdiff_t>(g.k) * W;
-  const float* b = g.packed_b + panel0 * panel_floats;
+  const float* b = g.packed_b + panel0 * g.b_panel;
   const float* a = g.a + row0 * g.a_row;
   for (int k = 0; k < g.k; ++k) {
     V bv[NV];
 #pragma GCC unroll 2
-    for (int j = 0; j < NV; ++j) bv[j] = Isa::load(b + j * panel_floats + k * W);
+    for (int j = 0; j < NV; ++j) bv[j] = Isa::load(b + j * g.b_panel + k * g.b_k);
     const float* ak = a + k * g.a_col;
-#pragma GCC unroll 8
+#pragma GCC unroll 12
     for (int i = 0; i < MR; ++i) {
       const V ai = Isa::broadcast(ak + i * g.a_row);
 #pragma GCC unroll 2
@@ -40,7 +39,7 @@ static void gemm_block(const gladius::cpu::GemmArgs& g, int row0, int panel0, in
     }
   }
   const int col0 = panel0 * W;
-#pragma GCC unroll 8
+#pragma GCC unroll 12
   for (int i = 0; i < MR; ++i) {
     float* c = g.c + (row0 + i) * g.ldc + col0;
 #pragma GCC unroll 2
@@ -68,27 +67,19 @@ static void gemm_block(const gladius::cpu::GemmArgs& g, int row0, int panel0, in
 
 template <class Isa, int NV>
 static void gemm_rows(const gladius::cpu::GemmArgs& g, int panel0, int columns) {
-  constexpr int MR = 6;
   int row = 0;
-  for (; row + MR <= g.m; row += MR) gemm_block<Isa, MR, NV>(g, row, panel0, columns);
+  if constexpr (NV == 1) {
+    // One panel: 12 rows keep 12 accumulators in flight, enough to hide the FMA latency.
+    for (; row + 12 <= g.m; row += 12) gemm_block<Isa, 12, 1>(g, row, panel0, columns);
+  }
+  for (; row + 6 <= g.m; row += 6) gemm_block<Isa, 6, NV>(g, row, panel0, columns);
   switch (g.m - row) {
-    case 5:
-      gemm_block<Isa, 5, NV>(g, row, panel0, columns);
-      break;
-    case 4:
-      gemm_block<Isa, 4, NV>(g, row, panel0, columns);
-      break;
-    case 3:
-      gemm_block<Isa, 3, NV>(g, row, panel0, columns);
-      break;
-    case 2:
-      gemm_block<Isa, 2, NV>(g, row, panel0, columns);
-      break;
-    case 1:
-      gemm_block<Isa, 1, NV>(g, row, panel0, columns);
-      break;
-    default:
-      break;
+    case 5: gemm_block<Isa, 5, NV>(g, row, panel0, columns); break;
+    case 4: gemm_block<Isa, 4, NV>(g, row, panel0, columns); break;
+    case 3: gemm_block<Isa, 3, NV>(g, row, panel0, columns); break;
+    case 2: gemm_block<Isa, 2, NV>(g, row, panel0, columns); break;
+    case 1: gemm_block<Isa, 1, NV>(g, row, panel0, columns); break;
+    default: break;
   }
 }
 

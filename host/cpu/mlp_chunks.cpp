@@ -91,7 +91,7 @@ void forward_chunk(GemmFunction gemm, const MlpLayout& layout, const PackedWeigh
     g.a = x;
     g.a_row = layer.in;
     g.a_col = 1;
-    g.packed_b = weights.forward(l);
+    g.packed_layout(weights.forward(l));
     g.c = y;
     g.ldc = layer.out;
     g.epilogue = l == last ? Epilogue::kBias : Epilogue::kBiasRelu;
@@ -111,8 +111,8 @@ void backward_chunk(GemmFunction gemm, const MlpLayout& layout, const PackedWeig
     const LayerSlice& layer = layout.layers()[l];
     const float* x =
         layer_input(layout, l, rows, input, hidden) + static_cast<std::ptrdiff_t>(row0) * layer.in;
-    // dW = G^T X over the chunk's rows: A = G read transposed, B = X packed.
-    pack_panels(x, layer.in, /*transposed=*/false, count, layer.in, scratch.panels.data());
+    // dW = G^T X over the chunk's rows: A = G read transposed, B = X, read in place when its
+    // rows are whole panels, else packed.
     GemmArgs dw;
     dw.m = layer.out;
     dw.n = layer.in;
@@ -120,7 +120,12 @@ void backward_chunk(GemmFunction gemm, const MlpLayout& layout, const PackedWeig
     dw.a = g;
     dw.a_row = 1;
     dw.a_col = layer.out;
-    dw.packed_b = scratch.panels.data();
+    if (layer.in % kPanelWidth == 0) {
+      dw.row_major_layout(x, layer.in);
+    } else {
+      pack_panels(x, layer.in, /*transposed=*/false, count, layer.in, scratch.panels.data());
+      dw.packed_layout(scratch.panels.data());
+    }
     dw.c = gradient_slice + layer.weight_offset;
     dw.ldc = layer.in;
     gemm(dw);
@@ -142,7 +147,7 @@ void backward_chunk(GemmFunction gemm, const MlpLayout& layout, const PackedWeig
     dx.a = g;
     dx.a_row = layer.out;
     dx.a_col = 1;
-    dx.packed_b = weights.backward(l);
+    dx.packed_layout(weights.backward(l));
     dx.c = next;
     dx.ldc = layer.in;
     if (l > 0) {

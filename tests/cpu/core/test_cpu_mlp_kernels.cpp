@@ -56,9 +56,10 @@ std::vector<double> gemm_expected(const GemmCase& c, const std::vector<float>& a
   return out;
 }
 
+// B packed, or (in_place, N a multiple of 8) read where it lies.
 std::vector<float> run_gemm(cpu::GemmFunction gemm, const GemmCase& c, const std::vector<float>& a,
                             const std::vector<float>& b, const std::vector<float>& bias,
-                            const std::vector<float>& mask) {
+                            const std::vector<float>& mask, bool in_place = false) {
   std::vector<float> packed(cpu::packed_panel_floats(c.k, c.n), -1.0f);
   cpu::pack_panels(b.data(), c.n, false, c.k, c.n, packed.data());
   // One spare float past C: a write beyond the last column would change it.
@@ -70,7 +71,11 @@ std::vector<float> run_gemm(cpu::GemmFunction gemm, const GemmCase& c, const std
   g.a = a.data();
   g.a_row = c.a_transposed ? 1 : c.k;
   g.a_col = c.a_transposed ? c.m : 1;
-  g.packed_b = packed.data();
+  if (in_place) {
+    g.row_major_layout(b.data(), c.n);
+  } else {
+    g.packed_layout(packed.data());
+  }
   g.c = out.data();
   g.ldc = c.n;
   g.epilogue = c.epilogue;
@@ -116,6 +121,10 @@ TEST(CpuGemm, MatchesFloat64ForEveryEpilogueLayoutAndRemainder) {
       for (std::size_t i = 0; i < got.size(); ++i) {
         ASSERT_NEAR(got[i], expected[i], 1e-6 * c.k * (1 + std::abs(expected[i])))
             << c.m << "x" << c.n << "x" << c.k << " element " << i;
+      }
+      if (c.n % cpu::kPanelWidth == 0) {
+        EXPECT_EQ(run_gemm(gemm, c, a, b, bias, mask, /*in_place=*/true), got)
+            << c.m << "x" << c.n << "x" << c.k << ": B in place differs from B packed";
       }
     }
   }
