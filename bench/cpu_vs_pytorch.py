@@ -5,7 +5,8 @@ Runs the LunarLander paper config (R = 1, batch 1024, 128-128, xi_steps 10, 1M t
 `gladius_cpu_bench --benchmark_filter=BM_LunarLanderIteration` (gladius, every core and one
 thread) and `pytorch_reference.py --device cpu` (PyTorch eager, every core and one thread), in
 turns, ROUNDS times, in two settings: alone, and with a busy process (an endless loop) pinned to
-one of the cores. Each number is the median over the rounds. Prints a markdown section; with
+one of the cores. Each number is the median over the rounds; a PyTorch run stops timing after 60 iterations or
+15 s. Prints a markdown section; with
 --write it replaces the section between the markers in bench/RESULTS.md.
 
     .venv/bin/python bench/cpu_vs_pytorch.py --build build [--rounds 3] [--write]
@@ -28,7 +29,7 @@ BEGIN, END = "<!-- cpu-vs-pytorch:begin -->", "<!-- cpu-vs-pytorch:end -->"
 def gladius_rate(bench, threads):
     """it/s of BM_LunarLanderIteration/threads:<threads> (0: every core)."""
     out = subprocess.run(
-        [str(bench), f"--benchmark_filter=BM_LunarLanderIteration/threads:{threads}$",
+        [str(bench), f"--benchmark_filter=BM_LunarLanderIteration/threads:{threads}/",
          "--benchmark_format=json"],
         check=True, capture_output=True, text=True).stdout
     run = json.loads(out)["benchmarks"][0]
@@ -39,7 +40,7 @@ def pytorch_rate(threads, iterations):
     out = subprocess.run(
         [sys.executable, str(HERE / "pytorch_reference.py"), "--device", "cpu", "--threads",
          str(threads), "--modes", "eager", "--envs", "LunarLander-v3", "--iterations",
-         str(iterations)],
+         str(iterations), "--max-seconds", "15"],
         check=True, capture_output=True, text=True).stdout
     result = json.loads(out.splitlines()[0])
     if "error" in result:
@@ -55,11 +56,17 @@ def busy_process(cpu):
 def measure(args, cores, loaded):
     hog = busy_process(cores[-1]) if loaded else None
     rows = {}
+    labels = {}
+
+    def gladius(threads):
+        rate, labels[threads] = gladius_rate(args.bench, threads)
+        return rate
+
     try:
         for _ in range(args.rounds):
             for name, fn in (
-                ("gladius, all cores", lambda: gladius_rate(args.bench, 0)[0]),
-                ("gladius, 1 thread", lambda: gladius_rate(args.bench, 1)[0]),
+                ("gladius, all cores", lambda: gladius(0)),
+                ("gladius, 1 thread", lambda: gladius(1)),
                 ("PyTorch, all cores", lambda: pytorch_rate(len(cores), args.iterations)[0]),
                 ("PyTorch, 1 thread", lambda: pytorch_rate(1, args.iterations)[0]),
             ):
@@ -68,7 +75,8 @@ def measure(args, cores, loaded):
         if hog is not None:
             hog.kill()
             hog.wait()
-    return {name: statistics.median(values) for name, values in rows.items()}, rows
+    medians = {name: statistics.median(values) for name, values in rows.items()}
+    return medians, rows, labels[0]
 
 
 def cpu_model():
@@ -91,11 +99,10 @@ def main():
     cores = sorted(os.sched_getaffinity(0))
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=HERE).stdout.strip()
-    _, label = gladius_rate(args.bench, 0)
-    _, torch_info = pytorch_rate(1, 5)
+    _, torch_info = pytorch_rate(1, 2)
     started = time.strftime("%Y-%m-%d %H:%M")
-    alone, alone_all = measure(args, cores, loaded=False)
-    loaded, loaded_all = measure(args, cores, loaded=True)
+    alone, alone_all, label = measure(args, cores, loaded=False)
+    loaded, loaded_all, _ = measure(args, cores, loaded=True)
 
     lines = [
         BEGIN,

@@ -98,14 +98,21 @@ class OffGladius:
         return self.descent_step()
 
 
-def time_iterations(step, iterations, device, warmup=20):
+def time_iterations(step, iterations, device, warmup=20, max_seconds=0.0):
+    if device.type == "cpu":
+        # Fewer warm-up iterations, and a time cap: a CPU run beside other work can be slow.
+        for _ in range(3):
+            step()
+        start = time.perf_counter()
+        done = 0
+        while done < iterations:
+            step()
+            done += 1
+            if max_seconds > 0 and time.perf_counter() - start > max_seconds:
+                break
+        return done / (time.perf_counter() - start)
     for _ in range(warmup):
         step()
-    if device.type == "cpu":
-        start = time.perf_counter()
-        for _ in range(iterations):
-            step()
-        return iterations / (time.perf_counter() - start)
     torch.cuda.synchronize()
     start, stop = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
     start.record()
@@ -116,7 +123,7 @@ def time_iterations(step, iterations, device, warmup=20):
     return iterations / (start.elapsed_time(stop) * 1e-3)
 
 
-def run(env, mode, iterations, device):
+def run(env, mode, iterations, device, max_seconds=0.0):
     torch.manual_seed(0)
     algo = OffGladius(env, device, capturable=(mode == "graph"))
     if mode == "eager":
@@ -139,7 +146,7 @@ def run(env, mode, iterations, device):
         step = graph.replay
     else:
         raise ValueError(mode)
-    its = time_iterations(step, iterations, device)
+    its = time_iterations(step, iterations, device, max_seconds=max_seconds)
     return {
         "impl": "pytorch",
         "env": env,
@@ -170,6 +177,8 @@ def main():
     parser.add_argument("--envs", default=",".join(CONFIGS))
     parser.add_argument("--device", default="cuda", choices=("cuda", "cpu"))
     parser.add_argument("--threads", type=int, default=0, help="CPU intra-op threads (0: torch's)")
+    parser.add_argument("--max-seconds", type=float, default=0.0,
+                        help="CPU: stop timing after this long (0: no limit)")
     args = parser.parse_args()
     if args.threads > 0:
         torch.set_num_threads(args.threads)
@@ -179,7 +188,7 @@ def main():
         for mode in args.modes.split(","):
             t0 = time.time()
             try:
-                result = run(env, mode, args.iterations, device)
+                result = run(env, mode, args.iterations, device, args.max_seconds)
             except Exception as error:  # one broken mode must not hide the others
                 result = {"impl": "pytorch", "env": env, "mode": mode, "error": repr(error)}
             result["wall_s"] = time.time() - t0
