@@ -39,7 +39,7 @@ struct GemmArgs {
   // of 8 columns can be read in place with b_k = ldb and b_panel = 8 (row_major_layout()).
   const float* packed_b = nullptr;
   std::ptrdiff_t b_k = 0, b_panel = 0;
-  float* c = nullptr;               // M x N, row stride ldc
+  float* c = nullptr;  // M x N, row stride ldc
   std::ptrdiff_t ldc = 0;
   Epilogue epilogue = Epilogue::kStore;
   const float* bias = nullptr;

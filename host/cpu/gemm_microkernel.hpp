@@ -74,12 +74,23 @@ static void gemm_rows(const gladius::cpu::GemmArgs& g, int panel0, int columns) 
   }
   for (; row + 6 <= g.m; row += 6) gemm_block<Isa, 6, NV>(g, row, panel0, columns);
   switch (g.m - row) {
-    case 5: gemm_block<Isa, 5, NV>(g, row, panel0, columns); break;
-    case 4: gemm_block<Isa, 4, NV>(g, row, panel0, columns); break;
-    case 3: gemm_block<Isa, 3, NV>(g, row, panel0, columns); break;
-    case 2: gemm_block<Isa, 2, NV>(g, row, panel0, columns); break;
-    case 1: gemm_block<Isa, 1, NV>(g, row, panel0, columns); break;
-    default: break;
+    case 5:
+      gemm_block<Isa, 5, NV>(g, row, panel0, columns);
+      break;
+    case 4:
+      gemm_block<Isa, 4, NV>(g, row, panel0, columns);
+      break;
+    case 3:
+      gemm_block<Isa, 3, NV>(g, row, panel0, columns);
+      break;
+    case 2:
+      gemm_block<Isa, 2, NV>(g, row, panel0, columns);
+      break;
+    case 1:
+      gemm_block<Isa, 1, NV>(g, row, panel0, columns);
+      break;
+    default:
+      break;
   }
 }
 
