@@ -283,7 +283,7 @@ Dataset random_dataset(const PaperConfig& paper) {
 }
 
 // R replicas (seeds 0 .. R-1) of the config's first replica.
-void set_replicas(OffGladiusConfig& config, int R) {
+void set_replicas(TrainerConfig& config, int R) {
   const ReplicaConfig base = config.replicas.front();
   config.replicas.clear();
   for (int r = 0; r < R; ++r)
@@ -293,7 +293,6 @@ void set_replicas(OffGladiusConfig& config, int R) {
 // Whole iterations through a trainer (for Off-GLADIUS: xi_steps ascent steps and one descent
 // step), with the paper config of the environment and R replicas, timed over a CUDA-graph
 // replay.
-template <class Trainer>
 void time_iterations(benchmark::State& state, const PaperConfig& paper, int R, CudaBackend& backend,
                      Trainer& trainer) {
   trainer.train(5);

@@ -16,26 +16,31 @@ namespace {
 
 gladius::Checkpoint tiny(const std::vector<int>& hidden, int replicas) {
   gladius::Checkpoint c;
-  c.q_spec = gladius::MlpSpec{4, hidden, 2};
-  c.xi_spec = c.q_spec;
-  c.config.hidden = hidden;
-  c.config.batch = 8;
-  c.config.iterations = 3;
-  c.iteration = 3;
-  c.config.replicas.clear();
-  const gladius::MlpLayout q(c.q_spec), xi(c.xi_spec);
+  gladius::OffGladiusConfig config;
+  config.hidden = hidden;
+  config.batch = 8;
+  config.iterations = 3;
+  config.replicas.clear();
   for (int r = 0; r < replicas; ++r) {
-    c.config.replicas.push_back(
+    config.replicas.push_back(
         gladius::ReplicaConfig{static_cast<std::uint64_t>(r), 3e-4f, 3e-3f, 1.0f});
-    gladius::ReplicaState s;
-    s.q_params.assign(q.stride(), 0.25f);
-    s.q_adam_m.assign(q.stride(), -0.5f);
-    s.q_adam_v.assign(q.stride(), 0.125f);  // a second moment: never negative
-    s.xi_params.assign(xi.stride(), -0.75f);
-    s.xi_adam_m.assign(xi.stride(), 0.5f);
-    s.xi_adam_v.assign(xi.stride(), 0.0625f);
-    c.replicas.push_back(std::move(s));
   }
+  c.config = config;
+  c.state.iteration = 3;
+  c.state.replicas = replicas;
+  auto network = [&](const char* name, float params, float m, float v, std::int64_t step) {
+    gladius::NetworkState n;
+    n.name = name;
+    n.spec = gladius::MlpSpec{4, hidden, 2};
+    n.adam_step = step;
+    const std::size_t total = n.stride() * static_cast<std::size_t>(replicas);
+    n.params.assign(total, params);
+    n.adam_m.assign(total, m);
+    n.adam_v.assign(total, v);  // a second moment: never negative
+    return n;
+  };
+  c.state.networks = {network("q", 0.25f, -0.5f, 0.125f, 3),
+                      network("xi", -0.75f, 0.5f, 0.0625f, 3 * config.xi_steps)};
   return c;
 }
 
@@ -52,8 +57,16 @@ int main(int argc, char** argv) {
     gladius::save_checkpoint(out / "linear-1-replica.gckpt", tiny({}, 1));
     gladius::save_checkpoint(out / "hidden8-2-replicas.gckpt", tiny({8}, 2));
     gladius::Checkpoint cql = tiny({}, 1);
-    cql.algo = "cql";
-    cql.algo_settings = R"({"alpha": 5.0, "target_update_every": 8000})";
+    gladius::CqlConfig cql_config;
+    cql_config.common = gladius::common_config(cql.config);
+    cql_config.alpha = 5.0f;
+    cql_config.target_update_every = 8000;
+    cql.config = cql_config;
+    gladius::NetworkState& target = cql.state.networks[1];
+    target.name = "target";
+    target.optimized = false;
+    target.adam_m.clear();
+    target.adam_v.clear();
     gladius::save_checkpoint(out / "cql.gckpt", cql);
   } catch (const std::exception& e) {
     std::cerr << "gladius_fuzz_seeds: " << e.what() << "\n";

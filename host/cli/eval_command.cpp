@@ -47,19 +47,20 @@ void run_eval(const EvalOptions& o) {
     }
     const auto file = resolve_checkpoint(o.checkpoint);
     const Checkpoint c = load_checkpoint(file);
-    const int replicas = static_cast<int>(c.replicas.size());
+    const int replicas = c.replicas();
     if (o.replica < 0 || o.replica >= replicas) {
       throw std::invalid_argument("--replica " + std::to_string(o.replica) +
                                   " is out of range: " + file.string() + " holds replicas 0.." +
                                   std::to_string(replicas - 1));
     }
-    check_q_network_fits(c.q_spec, o.env, file.string());
-    const float lambda = o.lambda.value_or(c.config.replicas.at(o.replica).lambda);
+    const NetworkState& acting = c.acting_network();
+    check_q_network_fits(acting.spec, o.env, file.string());
+    const float lambda = o.lambda.value_or(c.common().replicas.at(o.replica).lambda);
     backend = make_backend(o.backend);
-    policy = make_q_policy(*backend, MlpLayout(c.q_spec), c.replicas[o.replica].q_params,
+    policy = make_q_policy(*backend, MlpLayout(acting.spec), acting.replica_params(o.replica),
                            parse_q_policy_kind(o.policy), lambda, slots);
     described = policy->name() + " of replica " + std::to_string(o.replica) + " in " +
-                file.string() + " (iteration " + std::to_string(c.iteration) + ")";
+                file.string() + " (iteration " + std::to_string(c.iteration()) + ")";
   } else {
     if (!o.checkpoint.empty()) {
       throw std::invalid_argument(

@@ -26,15 +26,16 @@ struct QOptions {
 void run_q(const QOptions& o) {
   const auto file = resolve_checkpoint(o.checkpoint);
   const Checkpoint c = load_checkpoint(file);
-  const int replicas = static_cast<int>(c.replicas.size());
+  const int replicas = c.replicas();
   if (o.replica < 0 || o.replica >= replicas) {
     throw std::invalid_argument("--replica " + std::to_string(o.replica) +
                                 " is out of range: " + file.string() + " holds replicas 0.." +
                                 std::to_string(replicas - 1));
   }
-  const MlpLayout layout(c.q_spec);
-  const int actions = c.q_spec.output_dim;
-  const CsvMatrix obs = read_csv_matrix(o.obs, c.q_spec.input_dim);
+  const NetworkState& acting = c.acting_network();
+  const MlpLayout layout(acting.spec);
+  const int actions = acting.spec.output_dim;
+  const CsvMatrix obs = read_csv_matrix(o.obs, acting.spec.input_dim);
   CsvMatrix reference;
   if (!o.reference.empty()) {
     reference = read_csv_matrix(o.reference, actions);
@@ -45,12 +46,12 @@ void run_q(const QOptions& o) {
     }
   }
   std::unique_ptr<Backend> backend = make_backend(o.backend);
-  const std::vector<float>& params = c.replicas[o.replica].q_params;
+  const std::vector<float> params = acting.replica_params(o.replica);
   auto device_params = backend->allocate_array<float>(params.size());
   backend->copy_to_device(device_params.data(), params.data(), params.size() * sizeof(float));
   const std::vector<float> q =
       evaluate_mlp(*backend, layout, device_params.data(), obs.values, obs.rows);
-  const float lambda = c.config.replicas.at(o.replica).lambda;
+  const float lambda = c.common().replicas.at(o.replica).lambda;
 
   std::cout << std::setprecision(7);
   for (int a = 0; a < actions; ++a) std::cout << "q" << a << ",";

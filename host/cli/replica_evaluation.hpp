@@ -1,5 +1,5 @@
-// Each replica's current Q policy evaluated in an environment, shared by `gladius train` and
-// `gladius sweep` so that their eval_return numbers mean the same thing.
+// Each replica's current acting policy evaluated in an environment, shared by `gladius train`
+// and `gladius sweep` so that their eval_return numbers mean the same thing.
 #pragma once
 
 #include <cstdint>
@@ -8,24 +8,22 @@
 
 #include "gladius/backend.hpp"
 #include "gladius/evaluation.hpp"
-#include "gladius/off_gladius_config.hpp"
+#include "gladius/trainer.hpp"
 
 namespace gladius::cli {
 
 // Every replica plays the same episodes (seeds eval_seed + i), so rows at different iterations
 // and different replicas compare like with like. All replicas' episodes run together, one
-// forward over every replica per environment step (evaluate_replica_policies).
-template <class Trainer>
-std::vector<EvaluationSummary> evaluate_replicas(Backend& backend, const Trainer& trainer,
-                                                 const OffGladiusConfig& config,
-                                                 const std::string& env, QPolicyKind kind,
-                                                 int episodes, std::uint64_t eval_seed) {
-  const int R = trainer.replicas();
+// forward over every replica per environment step (evaluate_replica_policies). Softmax
+// evaluation takes each replica's lambda.
+inline std::vector<EvaluationSummary> evaluate_replicas(Backend& backend, const Trainer& trainer,
+                                                        const std::string& env, QPolicyKind kind,
+                                                        int episodes, std::uint64_t eval_seed) {
   std::vector<float> lambdas;
-  for (const ReplicaConfig& rc : config.replicas) lambdas.push_back(rc.lambda);
+  for (const ReplicaConfig& rc : trainer.common_config().replicas) lambdas.push_back(rc.lambda);
   const auto policy = make_replica_q_policy(backend, trainer.q_layout(), trainer.q_params(), kind,
                                             std::move(lambdas), episodes);
-  return evaluate_replica_policies(env, *policy, R, episodes, eval_seed);
+  return evaluate_replica_policies(env, *policy, trainer.replicas(), episodes, eval_seed);
 }
 
 }  // namespace gladius::cli

@@ -5,8 +5,6 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "host/core/algo_defaults.hpp"
-
 namespace gladius::cli {
 namespace {
 
@@ -34,11 +32,11 @@ double solved_threshold(const std::string& env_id) {
 }
 
 const std::vector<ReproduceAlgo>& reproduce_algos() {
-  static const std::vector<ReproduceAlgo> algos = {{"paper", "off-gladius", "paper"},
-                                                   {"stable", "off-gladius", "stable"},
-                                                   {"authors", "off-gladius", "authors"},
-                                                   {"cql", "cql", ""},
-                                                   {"optidice", "optidice", ""}};
+  static const std::vector<ReproduceAlgo> algos = {{"paper", Algo::kOffGladius, "paper"},
+                                                   {"stable", Algo::kOffGladius, "stable"},
+                                                   {"authors", Algo::kOffGladius, "authors"},
+                                                   {"cql", Algo::kCql, ""},
+                                                   {"optidice", Algo::kOptiDice, ""}};
   return algos;
 }
 
@@ -125,17 +123,18 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
                                      [&](const ReproduceAlgo& a) { return a.name == name; });
       if (algo == reproduce_algos().end()) throw std::invalid_argument("unknown algorithm " + name);
       const fs::path run_dir = out / env / name;
-      Task train{
-          env + "/" + name,
-          {"train", "--algo", algo->train_algo, "--dataset", plan.datasets[e].string(), "--env",
-           env, "--backend", s.backend, "--seeds", std::to_string(s.seeds), "--eval-every",
-           std::to_string(scale.eval_every), "--eval-episodes", std::to_string(scale.eval_episodes),
-           "--log-every", std::to_string(scale.eval_every), "--out", run_dir.string()},
-          out / env / (name + ".log"),
-          {collect_tasks[e]},
-          run_dir / "metrics.csv",
-          scale.iterations > 0 ? scale.iterations
-                               : algo_common_defaults(algo->train_algo, env).iterations};
+      Task train{env + "/" + name,
+                 {"train", "--algo", std::string(algo_name(algo->train_algo)), "--dataset",
+                  plan.datasets[e].string(), "--env", env, "--backend", s.backend, "--seeds",
+                  std::to_string(s.seeds), "--eval-every", std::to_string(scale.eval_every),
+                  "--eval-episodes", std::to_string(scale.eval_episodes), "--log-every",
+                  std::to_string(scale.eval_every), "--out", run_dir.string()},
+                 out / env / (name + ".log"),
+                 {collect_tasks[e]},
+                 run_dir / "metrics.csv",
+                 scale.iterations > 0
+                     ? scale.iterations
+                     : common_config(default_algo_config(algo->train_algo, env)).iterations};
       if (!algo->preset.empty()) {
         train.args.insert(train.args.end(), {"--preset", algo->preset});
       }

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "gladius/trainer.hpp"
+
 #include "host/cli/task_runner.hpp"
 
 namespace gladius::cli {
@@ -24,9 +26,9 @@ double solved_threshold(const std::string& env_id);
 
 // An entry of --algos: the Off-GLADIUS presets paper, stable and authors, and the baselines.
 struct ReproduceAlgo {
-  std::string name;        // as in --algos, and the run's folder and curve label
-  std::string train_algo;  // gladius train --algo
-  std::string preset;      // gladius train --preset ("" for a baseline)
+  std::string name;                     // as in --algos, and the run's folder and curve label
+  Algo train_algo = Algo::kOffGladius;  // gladius train --algo
+  std::string preset;                   // gladius train --preset ("" for a baseline)
 };
 // paper, stable, authors, cql, optidice, in that order.
 const std::vector<ReproduceAlgo>& reproduce_algos();

@@ -3,6 +3,7 @@ set(gladius_cli_sources
   cli/cli_parsing.cpp
   cli/csv_matrix.cpp
   cli/train_command.cpp
+  cli/training_loop.cpp
   cli/q_command.cpp
   cli/tabular_command.cpp
   cli/eval_command.cpp

@@ -13,17 +13,15 @@
 #include <string>
 
 #include "gladius/backend.hpp"
-#include "gladius/cql_trainer.hpp"
 #include "gladius/dataset.hpp"
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
-#include "gladius/off_gladius_trainer.hpp"
-#include "gladius/optidice_trainer.hpp"
+#include "gladius/trainer.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/replica_evaluation.hpp"
 #include "host/cli/sweep_mpi.hpp"
 #include "host/cli/sweep_results.hpp"
-#include "host/core/algo_defaults.hpp"
+#include "host/cli/training_loop.hpp"
 #include "host/core/atomic_file.hpp"
 #include "host/core/sweep_grid.hpp"
 
@@ -46,43 +44,44 @@ struct EvalSettings {
 };
 
 // The settings every run of a group shares: the algorithm's defaults for the environment,
-// then the grid's scalars; the replicas are the group's runs.
-OffGladiusConfig group_config(const SweepGrid& grid, const std::vector<SweepRun>& group) {
+// then the grid's scalars (xi_steps where the algorithm has it) and the group's cql_alpha; the
+// replicas are the group's runs.
+AlgoConfig group_config(const SweepGrid& grid, const std::vector<SweepRun>& group) {
   const SweepRun& first = group.front();
-  OffGladiusConfig c = algo_common_defaults(first.algo, grid.datasets[first.dataset].env);
+  AlgoConfig config = default_algo_config(first.algo, grid.datasets[first.dataset].env);
+  TrainerConfig& c = common_config(config);
   if (grid.iterations) c.iterations = *grid.iterations;
   if (grid.batch) c.batch = *grid.batch;
-  if (grid.xi_steps) c.xi_steps = *grid.xi_steps;
   if (grid.log_every) c.log_every = *grid.log_every;
   if (grid.hidden) c.hidden = *grid.hidden;
   c.replicas.clear();
   for (const SweepRun& r : group) c.replicas.push_back({r.seed, r.lr_q, r.lr_xi, r.lambda});
-  c.validate();
-  return c;
+  if (auto* gladius = std::get_if<OffGladiusConfig>(&config)) {
+    if (grid.xi_steps) gladius->xi_steps = *grid.xi_steps;
+  }
+  if (auto* cql = std::get_if<CqlConfig>(&config))
+    cql->alpha = first.cql_alpha.value_or(cql->alpha);
+  validate(config);
+  return config;
 }
 
 // Trains one group to its iterations, reading metrics every log_every and evaluating every
 // eval_every iterations and at the end; writes each run's curve and returns its result row.
-template <class Trainer>
-std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer,
-                                     const OffGladiusConfig& config, const EvalSettings& eval,
+std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer, const EvalSettings& eval,
                                      const SweepDataset& dataset,
                                      const std::vector<SweepRun>& group, const fs::path& out) {
+  const TrainerConfig& config = trainer.common_config();
   const std::size_t R = group.size();
   std::vector<std::ostringstream> curves(R);
   for (auto& c : curves) c << "iteration,descent_loss,ascent_loss,mean_q,eval_return\n";
   std::vector<SweepResult> results(R);
-  auto next_multiple = [](std::int64_t at, std::int64_t every) { return (at / every + 1) * every; };
-  while (trainer.iteration() < config.iterations) {
-    std::int64_t stop =
-        std::min(next_multiple(trainer.iteration(), config.log_every), config.iterations);
-    if (eval.enabled) stop = std::min(stop, next_multiple(trainer.iteration(), eval.every));
-    trainer.train(stop - trainer.iteration());
-    const TrainingMetrics m = trainer.read_metrics();
+  std::vector<std::int64_t> stops = {config.log_every};
+  if (eval.enabled) stops.push_back(eval.every);
+  run_training_loop(trainer, config.iterations, stops, [&](const TrainingMetrics& m, std::int64_t) {
     std::vector<EvaluationSummary> returns;
     if (eval.enabled && (m.iteration % eval.every == 0 || m.iteration == config.iterations)) {
-      returns = evaluate_replicas(backend, trainer, config, dataset.env, QPolicyKind::kGreedy,
-                                  eval.episodes, 0);
+      returns =
+          evaluate_replicas(backend, trainer, dataset.env, QPolicyKind::kGreedy, eval.episodes, 0);
     }
     for (std::size_t r = 0; r < R; ++r) {
       if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
@@ -101,7 +100,7 @@ std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer,
       }
       curves[r] << '\n';
     }
-  }
+  });
   for (std::size_t r = 0; r < R; ++r) {
     SweepResult& res = results[r];
     res.run = group[r];
@@ -117,7 +116,7 @@ std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<Swee
                                    Backend& backend, const fs::path& out) {
   const SweepRun& first = group.front();
   const SweepDataset& dataset = grid.datasets[first.dataset];
-  const OffGladiusConfig config = group_config(grid, group);
+  const AlgoConfig config = group_config(grid, group);
   MinariMetadata meta;
   const Dataset data = load_minari(dataset.path, &meta);
   for (const std::string& warning : meta.warnings)
@@ -127,31 +126,12 @@ std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<Swee
   eval.every = grid.eval_every.value_or(eval.every);
   eval.episodes = grid.eval_episodes.value_or(eval.episodes);
   std::cout << "training " << group.size() << " run" << (group.size() == 1 ? "" : "s") << " of "
-            << dataset.label << "/" << first.algo << " on " << backend.name() << "\n";
-  auto check_fits = [&](const MlpLayout& layout) {
-    if (eval.enabled) check_q_network_fits(layout.spec(), dataset.env, "dataset " + dataset.path);
-  };
-  if (first.algo == "cql") {
-    CqlConfig c = is_paper_env(dataset.env) ? CqlConfig::paper_defaults(dataset.env) : CqlConfig{};
-    c.common = config;
-    c.alpha = first.cql_alpha.value_or(c.alpha);
-    c.validate();
-    CqlTrainer trainer(backend, data, c);
-    check_fits(trainer.q_layout());
-    return train_group(backend, trainer, config, eval, dataset, group, out);
+            << dataset.label << "/" << algo_name(first.algo) << " on " << backend.name() << "\n";
+  const std::unique_ptr<Trainer> trainer = make_trainer(backend, data, config);
+  if (eval.enabled) {
+    check_q_network_fits(trainer->q_layout().spec(), dataset.env, "dataset " + dataset.path);
   }
-  if (first.algo == "optidice") {
-    OptiDiceConfig c =
-        is_paper_env(dataset.env) ? OptiDiceConfig::paper_defaults(dataset.env) : OptiDiceConfig{};
-    c.common = config;
-    c.validate();
-    OptiDiceTrainer trainer(backend, data, c);
-    check_fits(trainer.q_layout());
-    return train_group(backend, trainer, config, eval, dataset, group, out);
-  }
-  OffGladiusTrainer trainer(backend, data, config);
-  check_fits(trainer.q_layout());
-  return train_group(backend, trainer, config, eval, dataset, group, out);
+  return train_group(backend, *trainer, eval, dataset, group, out);
 }
 
 void run_sweep(const SweepOptions& o, const MpiWorld* world) {

@@ -58,12 +58,12 @@ std::string format_results_table(const std::vector<SweepResult>& results) {
   std::ostringstream s;
   s << kHeader << '\n';
   for (const SweepResult& r : results) {
-    s << r.run.id << ',' << quoted(r.run.name) << ',' << r.run.algo << ',' << r.env << ','
-      << r.run.seed << ',' << format_float(r.run.lr_q) << ',' << optional_float(r.run.lr_xi_used)
-      << ',' << optional_float(r.run.lambda_used) << ',' << optional_float(r.run.cql_alpha) << ','
-      << r.iterations << ',' << optional_double(r.final_eval_return) << ','
-      << optional_double(r.best_eval_return) << ',' << format_exact(r.final_descent_loss) << ','
-      << r.curve << '\n';
+    s << r.run.id << ',' << quoted(r.run.name) << ',' << algo_name(r.run.algo) << ',' << r.env
+      << ',' << r.run.seed << ',' << format_float(r.run.lr_q) << ','
+      << optional_float(r.run.lr_xi_used) << ',' << optional_float(r.run.lambda_used) << ','
+      << optional_float(r.run.cql_alpha) << ',' << r.iterations << ','
+      << optional_double(r.final_eval_return) << ',' << optional_double(r.best_eval_return) << ','
+      << format_exact(r.final_descent_loss) << ',' << r.curve << '\n';
   }
   return s.str();
 }

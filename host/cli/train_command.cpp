@@ -29,24 +29,21 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 
 #include "gladius/backend.hpp"
 #include "gladius/checkpoint.hpp"
-#include "gladius/cql_trainer.hpp"
 #include "gladius/dataset.hpp"
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
 #include "gladius/off_gladius_presets.hpp"
-#include "gladius/off_gladius_trainer.hpp"
-#include "gladius/optidice_trainer.hpp"
+#include "gladius/trainer.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/number_options.hpp"
 #include "host/cli/replica_evaluation.hpp"
-#include "host/core/algo_defaults.hpp"
+#include "host/cli/training_loop.hpp"
+#include "host/core/algorithm_registry.hpp"
 #include "host/core/atomic_file.hpp"
-#include "host/core/config_json.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -105,11 +102,18 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
   return l;
 }
 
-OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta) {
-  OffGladiusConfig c = algo_common_defaults(o.algo, meta.env_id);
+// The run's settings, in layers: the algorithm's defaults for the environment, the preset,
+// --config, the flags, the replica grid, then the algorithm's own flags. The middle layers work
+// on one OffGladiusConfig, because the config file and the flags hold Off-GLADIUS's keys beside
+// the shared ones; a baseline then takes its shared part.
+AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& meta) {
+  AlgoConfig config = default_algo_config(algo, meta.env_id);
+  OffGladiusConfig c =
+      std::get<OffGladiusConfig>(default_algo_config(Algo::kOffGladius, meta.env_id));
+  static_cast<TrainerConfig&>(c) = common_config(config);
   const OffGladiusPreset preset = parse_off_gladius_preset(o.preset);
   if (preset != OffGladiusPreset::kPaper) {
-    if (o.algo != "off-gladius") {
+    if (algo != Algo::kOffGladius) {
       throw std::invalid_argument("--preset " + o.preset +
                                   " is an Off-GLADIUS setting; it needs "
                                   "--algo off-gladius");
@@ -118,12 +122,10 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
     std::cout << "using the " << o.preset << " preset\n";
   }
   if (is_paper_env(meta.env_id)) {
-    if (o.algo == "cql") {
-      std::cout << "using the CQL defaults for " << meta.env_id << "\n";
-    } else if (o.algo == "optidice") {
-      std::cout << "using the OptiDICE defaults for " << meta.env_id << "\n";
-    } else {
+    if (algo == Algo::kOffGladius) {
       std::cout << "using the paper's " << meta.env_id << " defaults (Appendix B.2)\n";
+    } else {
+      std::cout << "using the " << algo_title(algo) << " defaults for " << meta.env_id << "\n";
     }
   }
   if (!o.config.empty()) c = load_config_toml(o.config, c);
@@ -140,7 +142,7 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
   // The replica grid: every combination of seeds x lr_q x lr_xi x lambda x the stabilisers.
   const ReplicaConfig base = c.replicas.front();
   const StabiliserLists stab = parse_stabilisers(o, base);
-  if (stab.any && o.algo != "off-gladius") {
+  if (stab.any && algo != Algo::kOffGladius) {
     throw std::invalid_argument(
         "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay, --lr-decay and "
         "--init-bias are Off-GLADIUS options; they need --algo off-gladius");
@@ -195,7 +197,20 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
     c.replicas = std::move(replicas);
   }
   c.validate();
-  return c;
+  if (auto* gladius = std::get_if<OffGladiusConfig>(&config)) {
+    *gladius = c;
+  } else {
+    common_config(config) = c;
+  }
+  if (auto* cql = std::get_if<CqlConfig>(&config)) {
+    if (o.cql_alpha) cql->alpha = *o.cql_alpha;
+    if (o.target_update_every) cql->target_update_every = *o.target_update_every;
+  }
+  if (auto* optidice = std::get_if<OptiDiceConfig>(&config)) {
+    if (o.optidice_alpha) optidice->alpha = *o.optidice_alpha;
+  }
+  validate(config);
+  return config;
 }
 
 void prepare_out_dir(const fs::path& out, bool force) {
@@ -244,7 +259,7 @@ class MetricsLog {
   }
   // `probe` is set for Off-GLADIUS only; the baselines leave its columns and the loss
   // diagnostics empty.
-  void write(const TrainingMetrics& m, const OffGladiusConfig& c, double it_per_s, double elapsed,
+  void write(const TrainingMetrics& m, const TrainerConfig& c, double it_per_s, double elapsed,
              const EvalRow& eval, const std::optional<ProbeDiagnostics>& probe) {
     for (std::size_t r = 0; r < c.replicas.size(); ++r) {
       const ReplicaConfig& rc = c.replicas[r];
@@ -348,23 +363,21 @@ void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMeta
   parse_q_policy_kind(o.eval_policy);
 }
 
-template <class Trainer>
-EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer& trainer,
-                          const OffGladiusConfig& config) {
+EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer& trainer) {
   EvalRow row;
   for (const EvaluationSummary& s :
-       cli::evaluate_replicas(backend, trainer, config, o.env, parse_q_policy_kind(o.eval_policy),
+       cli::evaluate_replicas(backend, trainer, o.env, parse_q_policy_kind(o.eval_policy),
                               o.eval_episodes, o.eval_seed)) {
     row.push_back(EvalResult{s.mean, s.std});
   }
   return row;
 }
 
-// Trains to config.iterations, logging every log_every (and evaluating every eval_every with
-// --env) iterations, then writes the checkpoint. Written once for every trainer.
-template <class Trainer>
-void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
-                   const OffGladiusConfig& config, const fs::path& out, const Dataset& data) {
+// Trains to the config's iterations, logging every log_every (and evaluating every eval_every
+// with --env) iterations, then writes the checkpoint.
+void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, const fs::path& out,
+                   const Dataset& data) {
+  const TrainerConfig& config = trainer.common_config();
   const bool evaluate = !o.env.empty();
   MetricsLog log(out / ("metrics." + o.metrics_format), o.metrics_format == "jsonl",
                  data.num_actions);
@@ -372,74 +385,41 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
   const std::vector<float> probe_obs = probe_states(data, kProbeRows);
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
-  auto next_multiple = [](std::int64_t at, std::int64_t every) { return (at / every + 1) * every; };
-  while (trainer.iteration() < config.iterations) {
-    // Chunks end on log and evaluation iterations alike, so evaluations land exactly there.
-    std::int64_t stop =
-        std::min(next_multiple(trainer.iteration(), config.log_every), config.iterations);
-    if (evaluate) stop = std::min(stop, next_multiple(trainer.iteration(), o.eval_every));
-    const std::int64_t chunk = stop - trainer.iteration();
-    trainer.train(chunk);
-    const TrainingMetrics m = trainer.read_metrics();  // waits for the device
-    const auto now = std::chrono::steady_clock::now();
-    const double seconds = std::chrono::duration<double>(now - last).count();
-    const double elapsed = std::chrono::duration<double>(now - start).count();
-    last = now;
-    const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
-    EvalRow eval(config.replicas.size());
-    if (evaluate && m.iteration % o.eval_every == 0) {
-      eval = evaluate_replicas(o, backend, trainer, config);
-      last = std::chrono::steady_clock::now();  // it/s counts training, not evaluation
-    }
-    std::optional<ProbeDiagnostics> probe;
-    if constexpr (std::is_same_v<Trainer, OffGladiusTrainer>) {
-      probe = trainer.probe(probe_obs, kProbeRows);
-      last = std::chrono::steady_clock::now();  // nor the probe
-    }
-    log.write(m, config, it_per_s, elapsed, eval, probe);
-    std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
-              << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
-    if (eval[0]) {
-      std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
-                << o.eval_policy << ", " << o.eval_episodes << " episodes)";
-    }
-    std::cout << "\n";
-    for (std::size_t r = 0; r < m.descent_loss.size(); ++r) {
-      if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
-        throw std::runtime_error("training diverged at iteration " + std::to_string(m.iteration) +
-                                 " in replica " + std::to_string(r) + " (non-finite loss); " +
-                                 (o.algo == "cql" ? "lower --lr-q or --cql-alpha"
-                                  : o.algo == "optidice"
-                                      ? "lower --lr-q / --lr-xi"
-                                      : "lower --lr-q / --lr-xi or raise --lambda"));
-      }
-    }
-  }
+  // Chunks end on log and evaluation iterations alike, so evaluations land exactly there.
+  std::vector<std::int64_t> stops = {config.log_every};
+  if (evaluate) stops.push_back(o.eval_every);
+  run_training_loop(
+      trainer, config.iterations, stops, [&](const TrainingMetrics& m, std::int64_t chunk) {
+        const auto now = std::chrono::steady_clock::now();
+        const double seconds = std::chrono::duration<double>(now - last).count();
+        const double elapsed = std::chrono::duration<double>(now - start).count();
+        const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
+        EvalRow eval(config.replicas.size());
+        if (evaluate && m.iteration % o.eval_every == 0)
+          eval = evaluate_replicas(o, backend, trainer);
+        const std::optional<ProbeDiagnostics> probe = trainer.probe(probe_obs, kProbeRows);
+        // it/s counts training, not evaluation or the probe.
+        last = std::chrono::steady_clock::now();
+        log.write(m, config, it_per_s, elapsed, eval, probe);
+        std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
+                  << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
+        if (eval[0]) {
+          std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
+                    << o.eval_policy << ", " << o.eval_episodes << " episodes)";
+        }
+        std::cout << "\n";
+        for (std::size_t r = 0; r < m.descent_loss.size(); ++r) {
+          if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
+            throw std::runtime_error("training diverged at iteration " +
+                                     std::to_string(m.iteration) + " in replica " +
+                                     std::to_string(r) + " (non-finite loss); " +
+                                     std::string(divergence_hint(trainer.algo())));
+          }
+        }
+      });
   const fs::path file = out / ("checkpoint-" + std::to_string(trainer.iteration()) + ".gckpt");
   save_checkpoint(file, make_checkpoint(trainer));
   std::cout << "wrote " << file.string() << "\n";
-}
-
-// The OptiDICE settings of this run: per-environment defaults, then flags.
-OptiDiceConfig build_optidice_config(const TrainOptions& o, const MinariMetadata& meta,
-                                     const OffGladiusConfig& common) {
-  OptiDiceConfig c =
-      is_paper_env(meta.env_id) ? OptiDiceConfig::paper_defaults(meta.env_id) : OptiDiceConfig{};
-  c.common = common;
-  if (o.optidice_alpha) c.alpha = *o.optidice_alpha;
-  c.validate();
-  return c;
-}
-
-// The CQL settings of this run: per-environment defaults, then flags.
-CqlConfig build_cql_config(const TrainOptions& o, const MinariMetadata& meta,
-                           const OffGladiusConfig& common) {
-  CqlConfig c = is_paper_env(meta.env_id) ? CqlConfig::paper_defaults(meta.env_id) : CqlConfig{};
-  c.common = common;
-  if (o.cql_alpha) c.alpha = *o.cql_alpha;
-  if (o.target_update_every) c.target_update_every = *o.target_update_every;
-  c.validate();
-  return c;
 }
 
 void run_train(const TrainOptions& o) {
@@ -457,23 +437,19 @@ void run_train(const TrainOptions& o) {
     std::cout << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
               << " to evaluate the policy every --eval-every iterations\n";
   }
-  if (o.algo != "cql" && (o.cql_alpha || o.target_update_every)) {
+  const Algo algo = parse_algo(o.algo);
+  if (algo != Algo::kCql && (o.cql_alpha || o.target_update_every)) {
     throw std::invalid_argument("--cql-alpha and --target-update-every need --algo cql");
   }
-  if (o.algo != "optidice" && o.optidice_alpha) {
+  if (algo != Algo::kOptiDice && o.optidice_alpha) {
     throw std::invalid_argument("--optidice-alpha needs --algo optidice");
   }
-  const OffGladiusConfig config = build_config(o, meta);
+  const AlgoConfig config = build_config(o, algo, meta);
   const fs::path out = o.out;
   prepare_out_dir(out, o.force);
   std::unique_ptr<Backend> backend = make_backend(o.backend);
 
-  const bool cql = o.algo == "cql";
-  const CqlConfig cql_config = cql ? build_cql_config(o, meta, config) : CqlConfig{};
-  const bool optidice = o.algo == "optidice";
-  const OptiDiceConfig optidice_config =
-      optidice ? build_optidice_config(o, meta, config) : OptiDiceConfig{};
-
+  const AlgoConfigJson settings = algo_config_to_json(config);
   nlohmann::json record = {{"algo", o.algo},
                            {"preset", o.preset},
                            {"dataset", o.dataset},
@@ -482,36 +458,24 @@ void run_train(const TrainOptions& o) {
                            {"obs_dim", data.obs_dim},
                            {"num_actions", data.num_actions},
                            {"backend", backend->name()},
-                           {"config", config_to_json(config)}};
-  if (cql) {
-    record["cql"] = {{"alpha", cql_config.alpha},
-                     {"target_update_every", cql_config.target_update_every},
+                           {"config", settings.config}};
+  if (const auto* cql = std::get_if<CqlConfig>(&config)) {
+    record["cql"] = {{"alpha", cql->alpha},
+                     {"target_update_every", cql->target_update_every},
                      {"td_loss", "huber"}};
   }
-  if (optidice) {
+  if (const auto* optidice = std::get_if<OptiDiceConfig>(&config)) {
     record["optidice"] = {
-        {"alpha", optidice_config.alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
+        {"alpha", optidice->alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
   }
   write_file_atomically(out / "run.json", record.dump(2) + "\n");
 
-  auto announce = [&](const char* name, const MlpLayout& layout) {
-    std::cout << "training " << name << " on " << data.size() << " transitions ("
-              << layout.spec().describe() << ", " << config.replicas.size() << " replica"
-              << (config.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
-  };
-  if (cql) {
-    CqlTrainer trainer(*backend, data, cql_config);
-    announce("CQL", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data);
-  } else if (optidice) {
-    OptiDiceTrainer trainer(*backend, data, optidice_config);
-    announce("OptiDICE", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data);
-  } else {
-    OffGladiusTrainer trainer(*backend, data, config);
-    announce("Off-GLADIUS", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data);
-  }
+  const std::unique_ptr<Trainer> trainer = make_trainer(*backend, data, config);
+  const TrainerConfig& common = trainer->common_config();
+  std::cout << "training " << algo_title(algo) << " on " << data.size() << " transitions ("
+            << trainer->q_layout().spec().describe() << ", " << common.replicas.size() << " replica"
+            << (common.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
+  train_and_log(o, *backend, *trainer, out, data);
 }
 
 }  // namespace
@@ -520,8 +484,10 @@ void register_train_command(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* cmd =
       app.add_subcommand("train", "Train Off-GLADIUS (or a baseline) on an offline dataset");
-  cmd->add_option("--algo", o->algo, "off-gladius (default), cql or optidice")
-      ->check(CLI::IsMember({"off-gladius", "cql", "optidice"}));
+  std::vector<std::string> algo_names;
+  for (Algo a : all_algos()) algo_names.emplace_back(algo_name(a));
+  cmd->add_option("--algo", o->algo, algo_choices() + " (default off-gladius)")
+      ->check(CLI::IsMember(algo_names));
   add_number_option(cmd, "--optidice-alpha", o->optidice_alpha,
                     "OptiDICE: weight of the soft-chi^2 regulariser (default 1)");
   add_number_option(cmd, "--cql-alpha", o->cql_alpha,

@@ -11,9 +11,9 @@
 #include <system_error>
 
 #include "gladius/checkpoint.hpp"
+#include "host/core/algorithm_registry.hpp"
 #include "host/core/atomic_file.hpp"
 #include "host/core/binary_file_format.hpp"
-#include "host/core/config_json.hpp"
 #include "host/core/input_file.hpp"
 #include "host/core/json_fields.hpp"
 
@@ -26,44 +26,74 @@ constexpr char kMagic[8] = {'G', 'L', 'A', 'D', 'C', 'K', 'P', 'T'};
   throw std::runtime_error(file.string() + ": " + what);
 }
 
+// A network's name becomes part of header keys ("<name>_spec") and of messages.
+bool valid_network_name(const std::string& name) {
+  return !name.empty() && name.size() <= 32 && std::all_of(name.begin(), name.end(), [](char ch) {
+    return (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_';
+  });
+}
+
 }  // namespace
 
 void save_checkpoint(const std::filesystem::path& file, const Checkpoint& c) {
-  const MlpLayout q(c.q_spec), xi(c.xi_spec);
+  const TrainerState& st = c.state;
+  const std::size_t R = static_cast<std::size_t>(std::max(st.replicas, 0));
+  auto refuse = [](const std::string& what) {
+    throw std::invalid_argument("save_checkpoint: " + what);
+  };
   // load_checkpoint refuses a file whose replica sections and settings disagree.
-  if (c.replicas.size() != c.config.replicas.size()) {
-    throw std::invalid_argument("save_checkpoint: " + std::to_string(c.replicas.size()) +
-                                " replica states but settings for " +
-                                std::to_string(c.config.replicas.size()));
+  if (R != c.common().replicas.size()) {
+    refuse(std::to_string(st.replicas) + " replica states but settings for " +
+           std::to_string(c.common().replicas.size()));
   }
+  if (st.networks.empty()) refuse("the state holds no network");
+  const AlgoConfigJson settings = algo_config_to_json(c.config);
   nlohmann::json header = {{"format", "gladius-checkpoint"},
-                           {"q_spec", mlp_spec_to_json(c.q_spec)},
-                           {"xi_spec", mlp_spec_to_json(c.xi_spec)},
-                           {"config", config_to_json(c.config)},
-                           {"iteration", c.iteration},
-                           {"replicas", c.replicas.size()},
-                           {"q_stride", q.stride()},
-                           {"xi_stride", xi.stride()}};
-  if (c.algo != "off-gladius") {
-    header["algo"] = c.algo;
-    header["algo_settings"] =
-        c.algo_settings.empty() ? nlohmann::json::object() : nlohmann::json::parse(c.algo_settings);
+                           {"algo", std::string(algo_name(c.algo()))},
+                           {"config", settings.config},
+                           {"iteration", st.iteration},
+                           {"replicas", R},
+                           {"networks", nlohmann::json::array()},
+                           {"metric_slots", kNumMetrics}};
+  if (!settings.settings.empty()) header["algo_settings"] = settings.settings;
+  for (const NetworkState& n : st.networks) {
+    if (!valid_network_name(n.name) || header.contains(n.name + "_spec")) {
+      refuse("network name '" + n.name + "' is empty, repeated or not [a-z0-9_]");
+    }
+    const std::size_t total = n.stride() * R;
+    if (n.params.size() != total ||
+        (n.optimized && (n.adam_m.size() != total || n.adam_v.size() != total))) {
+      refuse("network " + n.name + " has the wrong size for " + std::to_string(R) + " replicas");
+    }
+    header["networks"].push_back(n.name);
+    header[n.name + "_spec"] = mlp_spec_to_json(n.spec);
+    header[n.name + "_stride"] = n.stride();
+    if (n.optimized) header[n.name + "_adam_step"] = n.adam_step;
+  }
+  if (!st.metric_sums.empty() && st.metric_sums.size() != R * kNumMetrics) {
+    refuse("the metric sums have the wrong size for " + std::to_string(R) + " replicas");
   }
   const std::string header_text = header.dump();
   std::string out(kMagic, sizeof(kMagic));
   append_bytes(out, kCheckpointVersion);
   append_bytes(out, static_cast<std::uint64_t>(header_text.size()));
   out += header_text;
-  for (const ReplicaState& r : c.replicas) {
-    const std::vector<float>* sections[] = {&r.q_params,  &r.q_adam_m,  &r.q_adam_v,
-                                            &r.xi_params, &r.xi_adam_m, &r.xi_adam_v};
-    for (int i = 0; i < 6; ++i) {
-      const std::size_t expected = i < 3 ? q.stride() : xi.stride();
-      if (sections[i]->size() != expected) {
-        throw std::invalid_argument("save_checkpoint: replica section has the wrong size");
+  auto append_floats = [&out](const float* data, std::size_t count) {
+    out.append(reinterpret_cast<const char*>(data), count * sizeof(float));
+  };
+  const std::vector<float> no_metrics(kNumMetrics, 0.0f);
+  for (std::size_t r = 0; r < R; ++r) {
+    for (const NetworkState& n : st.networks) {
+      const std::size_t stride = n.stride(), o = r * stride;
+      append_floats(n.params.data() + o, stride);
+      if (n.optimized) {
+        append_floats(n.adam_m.data() + o, stride);
+        append_floats(n.adam_v.data() + o, stride);
       }
-      out.append(reinterpret_cast<const char*>(sections[i]->data()), expected * sizeof(float));
     }
+    append_floats(
+        st.metric_sums.empty() ? no_metrics.data() : st.metric_sums.data() + r * kNumMetrics,
+        kNumMetrics);
   }
   append_bytes(out, fnv1a64(out.data(), out.size()));
   write_file_atomically(file, out);
@@ -97,10 +127,9 @@ std::size_t checked_add(std::size_t a, std::size_t b, const std::filesystem::pat
 
 // The floats of one section, checked: finite, and for an Adam second moment non-negative
 // (v is a running mean of squared gradients); anything else would train or evaluate to NaN.
-std::vector<float> read_section(const char*& p, std::size_t count, const std::string& what,
-                                bool second_moment, const std::filesystem::path& file) {
-  std::vector<float> values(count);
-  std::memcpy(values.data(), p, count * sizeof(float));
+void read_section(const char*& p, std::size_t count, const std::string& what, bool second_moment,
+                  const std::filesystem::path& file, float* values) {
+  std::memcpy(values, p, count * sizeof(float));
   p += count * sizeof(float);
   for (std::size_t i = 0; i < count; ++i) {
     if (!std::isfinite(values[i]) || (second_moment && values[i] < 0)) {
@@ -109,7 +138,94 @@ std::vector<float> read_section(const char*& p, std::size_t count, const std::st
                                     : "; weights must be finite (did the run diverge?)"));
     }
   }
-  return values;
+}
+
+// iteration x xi_steps, the xi Adam steps of a version 1 Off-GLADIUS file.
+std::int64_t checked_iterations(std::int64_t iteration, int xi_steps) {
+  std::int64_t out = 0;
+  if (__builtin_mul_overflow(iteration, static_cast<std::int64_t>(xi_steps), &out)) {
+    throw std::invalid_argument("iteration x xi_steps overflows; the checkpoint is damaged");
+  }
+  return out;
+}
+
+// One network as the file stores it: its sections per replica are params, and Adam m and v
+// when `stored_moments` (version 1 stores them for every network, zeros for CQL's target).
+struct StoredNetwork {
+  NetworkState state;
+  std::size_t stride = 0;
+  bool stored_moments = true;
+};
+
+// The networks of a version 1 file: two, in the q and xi slots, whose meaning and Adam step
+// counts follow from the algorithm (each network's Adam advanced once per iteration, Off-GLADIUS's
+// xi xi_steps times).
+std::vector<StoredNetwork> version1_networks(const nlohmann::json& header, const Checkpoint& c,
+                                             std::size_t file_size, std::string& not_resumable) {
+  StoredNetwork q, xi;
+  q.state.spec = mlp_spec_from_json(json_member(header, "q_spec"));
+  xi.state.spec = mlp_spec_from_json(json_member(header, "xi_spec"));
+  q.stride = json_integer<std::size_t>(header, "q_stride", 1, file_size);
+  xi.stride = json_integer<std::size_t>(header, "xi_stride", 1, file_size);
+  q.state.adam_step = c.state.iteration;
+  xi.state.adam_step = c.state.iteration;
+  switch (c.algo()) {
+    case Algo::kOffGladius:
+      q.state.name = "q";
+      xi.state.name = "xi";
+      xi.state.adam_step =
+          checked_iterations(c.state.iteration, std::get<OffGladiusConfig>(c.config).xi_steps);
+      break;
+    case Algo::kCql:
+      q.state.name = "q";
+      xi.state.name = "target";
+      xi.state.optimized = false;
+      break;
+    case Algo::kOptiDice:
+      q.state.name = "policy";
+      xi.state.name = "nu";
+      not_resumable =
+          "checkpoint format version 1 did not store OptiDICE's w network: this checkpoint "
+          "evaluates but cannot resume training (checkpoints of version " +
+          std::to_string(kCheckpointVersion) + " do)";
+      break;
+  }
+  return {q, xi};
+}
+
+// The networks a version 2 header lists.
+std::vector<StoredNetwork> version2_networks(const nlohmann::json& header, std::size_t file_size) {
+  const nlohmann::json& names = json_member(header, "networks");
+  constexpr std::size_t kMaxNetworks = 16;
+  if (!names.is_array() || names.empty() || names.size() > kMaxNetworks) {
+    throw std::invalid_argument("networks must be a list of 1 to " + std::to_string(kMaxNetworks) +
+                                " network names");
+  }
+  std::vector<StoredNetwork> out;
+  for (const nlohmann::json& entry : names) {
+    StoredNetwork n;
+    if (!entry.is_string() || !valid_network_name(entry.get<std::string>())) {
+      throw std::invalid_argument("networks holds " + entry.dump() +
+                                  ", not a network name of [a-z0-9_]");
+    }
+    n.state.name = entry.get<std::string>();
+    for (const StoredNetwork& other : out) {
+      if (other.state.name == n.state.name) {
+        throw std::invalid_argument("networks lists '" + n.state.name + "' twice");
+      }
+    }
+    n.state.spec = mlp_spec_from_json(json_member(header, n.state.name + "_spec"));
+    n.stride = json_integer<std::size_t>(header, n.state.name + "_stride", 1, file_size);
+    const std::string step = n.state.name + "_adam_step";
+    n.state.optimized = header.contains(step);
+    n.stored_moments = n.state.optimized;
+    if (n.state.optimized) {
+      n.state.adam_step =
+          json_integer<std::int64_t>(header, step, 0, std::numeric_limits<std::int64_t>::max());
+    }
+    out.push_back(std::move(n));
+  }
+  return out;
 }
 
 Checkpoint read_checkpoint(const std::filesystem::path& file) {
@@ -123,9 +239,11 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   }
   std::uint32_t version = 0;
   std::memcpy(&version, data.data() + sizeof(kMagic), sizeof(version));
-  if (version != kCheckpointVersion) {
+  if (version < kOldestCheckpointVersion || version > kCheckpointVersion) {
     fail(file, "checkpoint format version " + std::to_string(version) +
-                   " is not supported (this gladius reads version " +
+                   " is not supported (this gladius reads versions " +
+                   std::to_string(kOldestCheckpointVersion) + " to " +
+                   std::to_string(kCheckpointVersion) + " and writes version " +
                    std::to_string(kCheckpointVersion) + ")");
   }
   std::memcpy(&stored, data.data() + data.size() - sizeof(stored), sizeof(stored));
@@ -139,7 +257,9 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
                    std::to_string(data.size()) + " bytes)");
   }
   Checkpoint c;
-  std::size_t q_stride = 0, xi_stride = 0, replicas = 0;
+  c.format_version = version;
+  std::vector<StoredNetwork> networks;
+  std::size_t replicas = 0, metric_slots = 0;
   try {
     const nlohmann::json header =
         parse_json_within_depth(data.substr(kFixed, header_size), kMaxHeaderDepth);
@@ -148,45 +268,63 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
       throw std::invalid_argument("format is " + header["format"].dump() +
                                   ", expected \"gladius-checkpoint\"");
     }
-    c.q_spec = mlp_spec_from_json(json_member(header, "q_spec"));
-    c.xi_spec = mlp_spec_from_json(json_member(header, "xi_spec"));
-    c.config = config_from_json(json_member(header, "config"));
-    c.config.validate();
-    c.iteration = json_integer<std::int64_t>(header, "iteration", 0,
-                                             std::numeric_limits<std::int64_t>::max());
-    replicas = json_integer<std::size_t>(header, "replicas", 1, kMaxReplicas);
-    q_stride = json_integer<std::size_t>(header, "q_stride", 1, data.size());
-    xi_stride = json_integer<std::size_t>(header, "xi_stride", 1, data.size());
-    if (header.contains("algo")) c.algo = json_string(header, "algo");
-    if (c.algo != "off-gladius" && c.algo != "cql" && c.algo != "optidice") {
-      throw std::invalid_argument("algo is '" + c.algo +
-                                  "', expected off-gladius, cql or optidice");
+    // A header without "algo" was written by Off-GLADIUS before the baselines existed.
+    Algo algo = Algo::kOffGladius;
+    if (header.contains("algo")) {
+      const std::string name = json_string(header, "algo");
+      const auto& algos = all_algos();
+      const auto known =
+          std::find_if(algos.begin(), algos.end(), [&](Algo a) { return algo_name(a) == name; });
+      if (known == algos.end()) {
+        throw std::invalid_argument("algo is '" + name + "', expected " + algo_choices());
+      }
+      algo = *known;
     }
+    const nlohmann::json* settings = nullptr;
     if (header.contains("algo_settings")) {
       if (!header["algo_settings"].is_object()) {
         throw std::invalid_argument("algo_settings must be a JSON object");
       }
-      c.algo_settings = header["algo_settings"].dump();
+      settings = &header["algo_settings"];
+    }
+    c.config = algo_config_from_json(algo, json_member(header, "config"), settings);
+    validate(c.config);
+    c.state.iteration = json_integer<std::int64_t>(header, "iteration", 0,
+                                                   std::numeric_limits<std::int64_t>::max());
+    replicas = json_integer<std::size_t>(header, "replicas", 1, kMaxReplicas);
+    c.state.replicas = static_cast<int>(replicas);
+    if (version == 1) {
+      networks = version1_networks(header, c, data.size(), c.not_resumable);
+    } else {
+      networks = version2_networks(header, data.size());
+      metric_slots = json_integer<std::size_t>(header, "metric_slots", kNumMetrics, kNumMetrics);
     }
   } catch (const nlohmann::json::exception& e) {
     fail(file, std::string("header is malformed: ") + e.what());
   } catch (const std::invalid_argument& e) {
     fail(file, std::string("header is invalid: ") + e.what());
   }
-  if (c.config.replicas.size() != replicas) {
+  if (c.common().replicas.size() != replicas) {
     fail(file, "header holds " + std::to_string(replicas) + " replica sections but settings for " +
-                   std::to_string(c.config.replicas.size()) +
+                   std::to_string(c.common().replicas.size()) +
                    " replicas; the checkpoint is damaged");
   }
-  if (c.q_spec.input_dim != c.xi_spec.input_dim) {
-    fail(file, "its networks read different observation sizes (" +
-                   std::to_string(c.q_spec.input_dim) + " and " +
-                   std::to_string(c.xi_spec.input_dim) + "); the checkpoint is damaged");
+  for (const StoredNetwork& n : networks) {
+    const int first = networks.front().state.spec.input_dim;
+    if (n.state.spec.input_dim != first) {
+      fail(file, "its networks read different observation sizes (" + std::to_string(first) +
+                     " and " + std::to_string(n.state.spec.input_dim) +
+                     "); the checkpoint is damaged");
+    }
   }
-  if (MlpLayout(c.q_spec).stride() != q_stride || MlpLayout(c.xi_spec).stride() != xi_stride) {
-    fail(file, "parameter layout in the header does not match its network shapes");
+  std::size_t per_replica = metric_slots;
+  for (const StoredNetwork& n : networks) {
+    if (MlpLayout(n.state.spec).stride() != n.stride) {
+      fail(file, "parameter layout in the header does not match its network shapes");
+    }
+    per_replica =
+        checked_add(per_replica, checked_mul(n.stored_moments ? 3 : 1, n.stride, file), file);
   }
-  const std::size_t per_replica = checked_mul(3, checked_add(q_stride, xi_stride, file), file);
   const std::size_t floats = checked_mul(replicas, per_replica, file);
   const std::size_t expected = checked_add(checked_add(kFixed + sizeof(stored), header_size, file),
                                            checked_mul(floats, sizeof(float), file), file);
@@ -195,18 +333,37 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
                    std::to_string(replicas) + " replicas of " + std::to_string(per_replica) +
                    " floats need " + std::to_string(expected) + " bytes)");
   }
+  for (StoredNetwork& n : networks) {
+    n.state.params.resize(replicas * n.stride);
+    if (n.state.optimized) {
+      n.state.adam_m.resize(replicas * n.stride);
+      n.state.adam_v.resize(replicas * n.stride);
+    }
+  }
+  if (metric_slots > 0) c.state.metric_sums.resize(replicas * kNumMetrics);
   const char* p = data.data() + kFixed + header_size;
   for (std::size_t r = 0; r < replicas; ++r) {
-    const std::string name = "replica " + std::to_string(r) + " ";
-    ReplicaState s;
-    s.q_params = read_section(p, q_stride, name + "q params", false, file);
-    s.q_adam_m = read_section(p, q_stride, name + "q Adam m", false, file);
-    s.q_adam_v = read_section(p, q_stride, name + "q Adam v", true, file);
-    s.xi_params = read_section(p, xi_stride, name + "xi params", false, file);
-    s.xi_adam_m = read_section(p, xi_stride, name + "xi Adam m", false, file);
-    s.xi_adam_v = read_section(p, xi_stride, name + "xi Adam v", true, file);
-    c.replicas.push_back(std::move(s));
+    const std::string replica = "replica " + std::to_string(r) + " ";
+    for (StoredNetwork& n : networks) {
+      const std::string name = replica + n.state.name;
+      const std::size_t o = r * n.stride;
+      read_section(p, n.stride, name + " params", false, file, n.state.params.data() + o);
+      if (!n.stored_moments) continue;
+      if (n.state.optimized) {
+        read_section(p, n.stride, name + " Adam m", false, file, n.state.adam_m.data() + o);
+        read_section(p, n.stride, name + " Adam v", true, file, n.state.adam_v.data() + o);
+      } else {  // version 1's zero moments of a network Adam does not train
+        std::vector<float> unused(n.stride);
+        read_section(p, n.stride, name + " Adam m", false, file, unused.data());
+        read_section(p, n.stride, name + " Adam v", true, file, unused.data());
+      }
+    }
+    if (metric_slots > 0) {
+      read_section(p, metric_slots, replica + "metric sums", false, file,
+                   c.state.metric_sums.data() + r * kNumMetrics);
+    }
   }
+  for (StoredNetwork& n : networks) c.state.networks.push_back(std::move(n.state));
   return c;
 }
 
@@ -263,14 +420,29 @@ std::filesystem::path resolve_checkpoint(const std::filesystem::path& file_or_di
   return best;
 }
 
-Checkpoint make_checkpoint(const OffGladiusTrainer& trainer) {
+Checkpoint make_checkpoint(const Trainer& trainer) {
   Checkpoint c;
-  c.q_spec = trainer.q_layout().spec();
-  c.xi_spec = trainer.xi_layout().spec();
-  c.config = trainer.config();
-  c.iteration = trainer.iteration();
-  for (int r = 0; r < trainer.replicas(); ++r) c.replicas.push_back(trainer.state(r));
+  c.config = trainer.algo_config();
+  c.state = trainer.save_state();
   return c;
+}
+
+void restore_checkpoint(Trainer& trainer, const Checkpoint& checkpoint) {
+  if (checkpoint.algo() != trainer.algo()) {
+    throw std::invalid_argument(
+        "the checkpoint holds a " + std::string(algo_name(checkpoint.algo())) +
+        " run; it cannot resume a " + std::string(algo_name(trainer.algo())) + " trainer");
+  }
+  if (!checkpoint.not_resumable.empty()) throw std::invalid_argument(checkpoint.not_resumable);
+  trainer.restore_state(checkpoint.state);
+}
+
+std::unique_ptr<Trainer> resume_trainer(Backend& backend, const Dataset& data,
+                                        const Checkpoint& checkpoint) {
+  if (!checkpoint.not_resumable.empty()) throw std::invalid_argument(checkpoint.not_resumable);
+  std::unique_ptr<Trainer> trainer = make_trainer(backend, data, checkpoint.config);
+  restore_checkpoint(*trainer, checkpoint);
+  return trainer;
 }
 
 }  // namespace gladius

@@ -9,7 +9,7 @@
 
 namespace gladius {
 
-nlohmann::json config_to_json(const OffGladiusConfig& c) {
+nlohmann::json trainer_config_to_json(const TrainerConfig& c) {
   nlohmann::json replicas = nlohmann::json::array();
   for (const ReplicaConfig& r : c.replicas) {
     replicas.push_back({{"seed", r.seed},
@@ -25,28 +25,26 @@ nlohmann::json config_to_json(const OffGladiusConfig& c) {
                         {"init_bias", r.init_bias},
                         {"init_bias_from_data", r.init_bias_from_data}});
   }
-  return {{"gamma", c.gamma},
-          {"batch", c.batch},
-          {"xi_steps", c.xi_steps},
-          {"iterations", c.iterations},
-          {"hidden", c.hidden},
-          {"init_gain", c.init_gain},
-          {"adam_beta1", c.adam.beta1},
-          {"adam_beta2", c.adam.beta2},
-          {"adam_eps", c.adam.eps},
-          {"schedule", c.schedule == StepSchedule::kInverseTime ? "inverse_time" : "constant"},
-          {"schedule_c2", c.schedule_c2},
-          {"log_every", c.log_every},
+  return {{"gamma", c.gamma},           {"batch", c.batch},         {"iterations", c.iterations},
+          {"hidden", c.hidden},         {"init_gain", c.init_gain}, {"adam_beta1", c.adam.beta1},
+          {"adam_beta2", c.adam.beta2}, {"adam_eps", c.adam.eps},   {"log_every", c.log_every},
           {"replicas", replicas}};
 }
 
-OffGladiusConfig config_from_json(const nlohmann::json& j) {
+nlohmann::json config_to_json(const OffGladiusConfig& c) {
+  nlohmann::json j = trainer_config_to_json(c);
+  j["xi_steps"] = c.xi_steps;
+  j["schedule"] = c.schedule == StepSchedule::kInverseTime ? "inverse_time" : "constant";
+  j["schedule_c2"] = c.schedule_c2;
+  return j;
+}
+
+TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
   constexpr auto kInt = std::numeric_limits<int>::max();
   constexpr auto kInt64 = std::numeric_limits<std::int64_t>::max();
-  OffGladiusConfig c;
+  TrainerConfig c;
   c.gamma = json_float(j, "gamma");
   c.batch = json_integer<int>(j, "batch", std::numeric_limits<int>::min(), kInt);
-  c.xi_steps = json_integer<int>(j, "xi_steps", std::numeric_limits<int>::min(), kInt);
   c.iterations = json_integer<std::int64_t>(j, "iterations", -kInt64 - 1, kInt64);
   const nlohmann::json& hidden = json_member(j, "hidden");
   if (!hidden.is_array()) throw std::invalid_argument("hidden must be a list of layer widths");
@@ -59,13 +57,6 @@ OffGladiusConfig config_from_json(const nlohmann::json& j) {
   c.adam.beta1 = json_float(j, "adam_beta1");
   c.adam.beta2 = json_float(j, "adam_beta2");
   c.adam.eps = json_float(j, "adam_eps");
-  const std::string schedule = json_string(j, "schedule");
-  if (schedule != "constant" && schedule != "inverse_time") {
-    throw std::invalid_argument("schedule is '" + schedule +
-                                "', expected constant or inverse_time");
-  }
-  c.schedule = schedule == "inverse_time" ? StepSchedule::kInverseTime : StepSchedule::kConstant;
-  c.schedule_c2 = json_float(j, "schedule_c2");
   c.log_every = json_integer<std::int64_t>(j, "log_every", -kInt64 - 1, kInt64);
   const nlohmann::json& replicas = json_member(j, "replicas");
   if (!replicas.is_array()) throw std::invalid_argument("replicas must be a list");
@@ -97,6 +88,21 @@ OffGladiusConfig config_from_json(const nlohmann::json& j) {
     optional_bool("init_bias_from_data", r.init_bias_from_data);
     c.replicas.push_back(r);
   }
+  return c;
+}
+
+OffGladiusConfig config_from_json(const nlohmann::json& j) {
+  OffGladiusConfig c;
+  static_cast<TrainerConfig&>(c) = trainer_config_from_json(j);
+  c.xi_steps = json_integer<int>(j, "xi_steps", std::numeric_limits<int>::min(),
+                                 std::numeric_limits<int>::max());
+  const std::string schedule = json_string(j, "schedule");
+  if (schedule != "constant" && schedule != "inverse_time") {
+    throw std::invalid_argument("schedule is '" + schedule +
+                                "', expected constant or inverse_time");
+  }
+  c.schedule = schedule == "inverse_time" ? StepSchedule::kInverseTime : StepSchedule::kConstant;
+  c.schedule_c2 = json_float(j, "schedule_c2");
   return c;
 }
 

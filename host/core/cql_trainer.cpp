@@ -21,7 +21,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -48,7 +47,9 @@ void CqlConfig::validate() const {
 
 CqlConfig CqlConfig::paper_defaults(const std::string& env_id) {
   CqlConfig c;
-  c.common = OffGladiusConfig::paper_defaults(env_id);  // throws for other environments
+  // The shared part of Off-GLADIUS's defaults (throws for other environments): one
+  // architecture and run length for every algorithm.
+  c.common = OffGladiusConfig::paper_defaults(env_id);
   ReplicaConfig& r = c.common.replicas.front();
   c.common.batch = 1024;
   r.lambda = 1.0f;
@@ -67,63 +68,51 @@ CqlConfig CqlConfig::paper_defaults(const std::string& env_id) {
 
 struct CqlTrainer::Buffers {
   DeviceDataset data;  // resident on the backend
-  DeviceArray<float> q_params, q_grads, q_m, q_v, target_params;
-  DeviceArray<StepSize> step_size;
   DeviceArray<std::uint64_t> sampler_seeds;
-  DeviceArray<std::int64_t> counters;
   SampledBatches batches;  // one stream
   // hidden: the activations of Q on s (for the backward); next_hidden: scratch of the two
   // forwards on s', which need no backward.
   DeviceArray<float> hidden, next_hidden, q_s, q_next, q_target_next, grad_q;
-  DeviceArray<float> metrics;
 };
 
 CqlTrainer::CqlTrainer(Backend& backend, const Dataset& data, CqlConfig config)
-    : backend_(backend),
+    : Trainer(backend, static_cast<int>(config.common.replicas.size()), "cql", kNumCounters),
       config_(std::move(config)),
-      q_layout_(MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}),
       num_actions_(data.num_actions),
+      q_(backend, "q", MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}, replicas(),
+         kQStep),
+      target_(backend, "target", q_.layout.spec(), replicas(), -1),
       buffers_(std::make_unique<Buffers>()) {
-  graph_key_ = unique_graph_key("cql");
   config_.validate();
+  register_network(q_);
+  register_network(target_);
   Buffers& b = *buffers_;
   b.data = upload_training_dataset(backend_, data);
-  const OffGladiusConfig& c = config_.common;
+  const TrainerConfig& c = config_.common;
   const int R = replicas();
   const std::size_t B = static_cast<std::size_t>(c.batch);
   const std::size_t A = static_cast<std::size_t>(num_actions_);
 
-  const std::size_t qs = q_layout_.stride() * static_cast<std::size_t>(R);
-  b.q_params = backend_.allocate_array<float>(qs);
-  b.q_grads = backend_.allocate_array<float>(qs);
-  b.q_m = backend_.allocate_array<float>(qs);
-  b.q_v = backend_.allocate_array<float>(qs);
-  b.target_params = backend_.allocate_array<float>(qs);
-  std::vector<float> init(qs);
+  std::vector<std::uint64_t> seeds(static_cast<std::size_t>(R));
   std::vector<StepSize> lr(static_cast<std::size_t>(R));
   for (int r = 0; r < R; ++r) {
     const ReplicaConfig& rc = c.replicas[static_cast<std::size_t>(r)];
-    orthogonal_init(q_layout_, derive_seed(rc.seed, kFirstNetworkInitStream), c.init_gain,
-                    init.data() + static_cast<std::size_t>(r) * q_layout_.stride());
+    seeds[static_cast<std::size_t>(r)] = derive_seed(rc.seed, kFirstNetworkInitStream);
     lr[static_cast<std::size_t>(r)] = StepSize{rc.lr_q, 0.0f, 0, 0};
   }
-  upload(backend_, b.q_params, init);
-  upload(backend_, b.target_params, init);
-  b.step_size = backend_.allocate_array<StepSize>(static_cast<std::size_t>(R));
+  q_.initialise(backend_, seeds, c.init_gain, lr);
+  update_target();
   b.sampler_seeds = upload_sampler_seeds(backend_, c.replicas);
-  upload(backend_, b.step_size, lr);
-  b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
 
   const std::size_t rows = static_cast<std::size_t>(R) * B;
   b.batches = SampledBatches(backend_, R, c.batch, data.obs_dim);
-  const std::size_t hidden = std::max<std::size_t>(1, rows * q_layout_.hidden_total());
+  const std::size_t hidden = std::max<std::size_t>(1, rows * q_.layout.hidden_total());
   b.hidden = backend_.allocate_array<float>(hidden);
   b.next_hidden = backend_.allocate_array<float>(hidden);
   b.q_s = backend_.allocate_array<float>(rows * A);
   b.q_next = backend_.allocate_array<float>(rows * A);
   b.q_target_next = backend_.allocate_array<float>(rows * A);
   b.grad_q = backend_.allocate_array<float>(rows * A);
-  b.metrics = backend_.allocate_array<float>(static_cast<std::size_t>(R) * kNumMetrics);
   backend_.synchronize();
 }
 
@@ -131,18 +120,17 @@ CqlTrainer::~CqlTrainer() = default;
 
 void CqlTrainer::iteration_body() {
   Buffers& b = *buffers_;
-  const OffGladiusConfig& c = config_.common;
+  const TrainerConfig& c = config_.common;
   const int R = replicas(), B = c.batch;
   const std::size_t pair_stride = b.batches.pair_stride;
   const float* obs = b.batches.obs(0);
   const float* next_obs = b.batches.next_obs(0);
-  b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), b.counters.data() + kIteration,
-                   0);
-  backend_.mlp_forward(q_layout_, R, B, b.q_params.data(), obs, pair_stride, b.hidden.data(),
+  b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), iteration_counter(), 0);
+  backend_.mlp_forward(q_.layout, R, B, q_.params.data(), obs, pair_stride, b.hidden.data(),
                        b.q_s.data());
-  backend_.mlp_forward(q_layout_, R, B, b.q_params.data(), next_obs, pair_stride,
+  backend_.mlp_forward(q_.layout, R, B, q_.params.data(), next_obs, pair_stride,
                        b.next_hidden.data(), b.q_next.data());
-  backend_.mlp_forward(q_layout_, R, B, b.target_params.data(), next_obs, pair_stride,
+  backend_.mlp_forward(q_.layout, R, B, target_.params.data(), next_obs, pair_stride,
                        b.next_hidden.data(), b.q_target_next.data());
   CqlArgs loss;
   loss.replicas = R;
@@ -157,109 +145,26 @@ void CqlTrainer::iteration_body() {
   loss.reward = b.batches.rewards(0);
   loss.mask = b.batches.masks(0);
   loss.grad_q = b.grad_q.data();
-  loss.metrics = b.metrics.data();
+  loss.metrics = metrics();
   backend_.cql_loss(loss);
-  backend_.mlp_backward(q_layout_, R, B, b.q_params.data(), obs, pair_stride, b.hidden.data(),
-                        b.grad_q.data(), b.q_grads.data(), nullptr);
-  backend_.adam_step(AdamArgs{R, q_layout_.stride(), b.q_params.data(), b.q_grads.data(),
-                              b.q_m.data(), b.q_v.data(), b.step_size.data(), c.adam,
-                              b.counters.data() + kQStep, b.counters.data() + kIteration});
-  backend_.increment(b.counters.data() + kIteration);
+  backend_.mlp_backward(q_.layout, R, B, q_.params.data(), obs, pair_stride, b.hidden.data(),
+                        b.grad_q.data(), q_.grads.data(), nullptr);
+  q_.adam_step(backend_, c.adam, counters());
+  backend_.increment(iteration_counter());
 }
 
 void CqlTrainer::update_target() {
-  const Buffers& b = *buffers_;
-  backend_.copy_device(b.target_params.data(), b.q_params.data(),
-                       b.q_params.size() * sizeof(float));
+  backend_.copy_device(target_.params.data(), q_.params.data(), q_.total() * sizeof(float));
 }
 
 void CqlTrainer::train(std::int64_t n) {
   const std::int64_t period = config_.target_update_every;
   while (n > 0) {
-    const std::int64_t chunk = std::min(n, period - iteration_ % period);
-    backend_.repeat(
-        graph_key_, [this] { iteration_body(); }, chunk);
-    iteration_ += chunk;
+    const std::int64_t chunk = std::min(n, period - iteration() % period);
+    repeat_iterations(chunk);
     n -= chunk;
-    if (iteration_ % period == 0) update_target();
+    if (iteration() % period == 0) update_target();
   }
-}
-
-TrainingMetrics CqlTrainer::read_metrics() {
-  return read_and_reset_metrics(backend_, buffers_->metrics.data(), replicas(), iteration_);
-}
-
-std::vector<float> CqlTrainer::q_params() const {
-  const Buffers& b = *buffers_;
-  return download(backend_, b.q_params.data(),
-                  q_layout_.stride() * static_cast<std::size_t>(replicas()));
-}
-
-ReplicaState CqlTrainer::state(int replica) const {
-  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
-  const Buffers& b = *buffers_;
-  const std::size_t qs = q_layout_.stride(), o = static_cast<std::size_t>(replica) * qs;
-  ReplicaState s;
-  s.q_params = download(backend_, b.q_params.data() + o, qs);
-  s.q_adam_m = download(backend_, b.q_m.data() + o, qs);
-  s.q_adam_v = download(backend_, b.q_v.data() + o, qs);
-  s.xi_params = download(backend_, b.target_params.data() + o, qs);
-  s.xi_adam_m.assign(qs, 0.0f);
-  s.xi_adam_v.assign(qs, 0.0f);
-  return s;
-}
-
-void CqlTrainer::restore(int replica, const ReplicaState& s) {
-  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
-  const std::size_t qs = q_layout_.stride(), o = static_cast<std::size_t>(replica) * qs;
-  auto put = [&](float* dst, const std::vector<float>& src, const char* what) {
-    if (src.size() != qs) {
-      throw std::invalid_argument(std::string("restore: ") + what + " has " +
-                                  std::to_string(src.size()) + " floats, expected " +
-                                  std::to_string(qs));
-    }
-    backend_.copy_to_device(dst + o, src.data(), qs * sizeof(float));
-  };
-  Buffers& b = *buffers_;
-  put(b.q_params.data(), s.q_params, "q_params");
-  put(b.q_m.data(), s.q_adam_m, "q_adam_m");
-  put(b.q_v.data(), s.q_adam_v, "q_adam_v");
-  put(b.target_params.data(), s.xi_params, "target (xi_params)");
-}
-
-void CqlTrainer::set_iteration(std::int64_t iteration) {
-  if (iteration < 0) throw std::invalid_argument("iteration must be non-negative");
-  const std::vector<std::int64_t> counters = {iteration, iteration};
-  upload(backend_, buffers_->counters, counters);
-  iteration_ = iteration;
-}
-
-std::vector<float> CqlTrainer::evaluate_q(int replica, const std::vector<float>& obs,
-                                          int rows) const {
-  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
-  const std::size_t d = static_cast<std::size_t>(q_layout_.spec().input_dim);
-  if (rows <= 0 || obs.size() != static_cast<std::size_t>(rows) * d) {
-    throw std::invalid_argument("evaluate_q: expected rows x " + std::to_string(d) +
-                                " observation values");
-  }
-  return evaluate_mlp(
-      backend_, q_layout_,
-      buffers_->q_params.data() + static_cast<std::size_t>(replica) * q_layout_.stride(), obs,
-      rows);
-}
-
-Checkpoint make_checkpoint(const CqlTrainer& trainer) {
-  Checkpoint c;
-  c.algo = "cql";
-  c.algo_settings = nlohmann::json{{"alpha", trainer.config().alpha},
-                                   {"target_update_every", trainer.config().target_update_every}}
-                        .dump();
-  c.q_spec = trainer.q_layout().spec();
-  c.xi_spec = c.q_spec;
-  c.config = trainer.config().common;
-  c.iteration = trainer.iteration();
-  for (int r = 0; r < trainer.replicas(); ++r) c.replicas.push_back(trainer.state(r));
-  return c;
 }
 
 }  // namespace gladius

@@ -7,74 +7,35 @@
 
 #include "gladius/mlp.hpp"
 #include "gladius/off_gladius_config.hpp"
+#include "host/core/config_check.hpp"
 #include "host/core/toml_file.hpp"
 #include "host/core/toml_values.hpp"
 
 namespace gladius {
 namespace {
 
+// The config checks read as sentences: check(ok, field, value, expected).
 template <class T>
 std::string str(T value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
+  return config_value_text(value);
 }
-
-void check(bool ok, const std::string& field, const std::string& value,
-           const std::string& expected) {
-  if (!ok) {
-    throw std::invalid_argument(field + " = " + value + " is invalid: expected " + expected);
-  }
-}
-
-bool positive_finite(float x) {
-  return std::isfinite(x) && x > 0;
-}
+constexpr auto check = check_config;
 
 }  // namespace
 
 void OffGladiusConfig::validate() const {
-  check(std::isfinite(gamma) && gamma >= 0 && gamma < 1, "gamma", str(gamma),
-        "a discount in [0, 1)");
-  check(batch > 0 && batch <= kMaxBatch, "batch", str(batch),
-        "a positive batch size of at most " + str(kMaxBatch));
+  TrainerConfig::validate();
   check(xi_steps >= 1 && xi_steps <= kMaxXiSteps, "xi_steps", str(xi_steps),
         "at least 1 ascent step per iteration, at most " + str(kMaxXiSteps));
   // The iteration samples xi_steps + 1 batches as one block of rows, indexed with int.
   const std::int64_t rows = (static_cast<std::int64_t>(xi_steps) + 1) * batch;
   check(rows <= kMaxRowsPerIteration, "(xi_steps + 1) x batch", str(rows),
         "at most " + str(kMaxRowsPerIteration) + " rows sampled per iteration");
-  check(iterations >= 0 && iterations <= kMaxIterations, "iterations", str(iterations),
-        "a non-negative count of at most " + str(kMaxIterations));
-  check(log_every >= 1, "log_every", str(log_every), "a positive interval");
-  check(positive_finite(init_gain), "init_gain", str(init_gain), "a positive gain");
-  for (std::size_t i = 0; i < hidden.size(); ++i) {
-    check(hidden[i] > 0 && hidden[i] <= MlpSpec::kMaxWidth, "hidden[" + str(i) + "]",
-          str(hidden[i]), "a positive width of at most " + str(MlpSpec::kMaxWidth));
-  }
-  check(adam.beta1 >= 0 && adam.beta1 < 1, "adam_beta1", str(adam.beta1), "a value in [0, 1)");
-  check(adam.beta2 >= 0 && adam.beta2 < 1, "adam_beta2", str(adam.beta2), "a value in [0, 1)");
-  check(positive_finite(adam.eps), "adam_eps", str(adam.eps), "a positive epsilon");
   check(std::isfinite(schedule_c2) && schedule_c2 >= 0, "schedule_c2", str(schedule_c2),
         "a non-negative offset");
-  check(!replicas.empty(), "replicas", "[]", "at least one replica");
   for (std::size_t i = 0; i < replicas.size(); ++i) {
     const ReplicaConfig& r = replicas[i];
     const std::string prefix = replicas.size() == 1 ? "" : "replica[" + str(i) + "].";
-    check(positive_finite(r.lr_q), prefix + "lr_q", str(r.lr_q), "a positive learning rate");
-    check(positive_finite(r.lr_xi), prefix + "lr_xi", str(r.lr_xi), "a positive learning rate");
-    check(positive_finite(r.lambda), prefix + "lambda", str(r.lambda), "a positive temperature");
-    check(std::isfinite(r.debias_weight) && r.debias_weight >= 0 && r.debias_weight <= 1,
-          prefix + "debias_weight", str(r.debias_weight), "a weight in [0, 1] (1: the paper)");
-    check(std::isfinite(r.huber) && r.huber >= 0, prefix + "huber", str(r.huber),
-          "a non-negative Huber threshold (0: squared residuals)");
-    check(std::isfinite(r.grad_clip) && r.grad_clip >= 0, prefix + "grad_clip", str(r.grad_clip),
-          "a non-negative clipping value (0: off)");
-    check(std::isfinite(r.weight_decay) && r.weight_decay >= 0 && r.weight_decay < 1,
-          prefix + "weight_decay", str(r.weight_decay), "a decoupled weight decay in [0, 1)");
-    check(std::isfinite(r.lr_decay) && r.lr_decay >= 0 && r.lr_decay <= 1, prefix + "lr_decay",
-          str(r.lr_decay), "a decay rate k in [0, 1] of lr / (1 + k t) (0: off)");
-    check(std::isfinite(r.init_bias), prefix + "init_bias", str(r.init_bias), "a finite value");
     check(r.lr_decay == 0 || schedule == StepSchedule::kConstant, prefix + "lr_decay",
           str(r.lr_decay), "0 with schedule = \"inverse_time\", which sets the decay itself");
   }

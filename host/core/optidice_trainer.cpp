@@ -25,7 +25,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -40,12 +39,6 @@ constexpr std::uint64_t kNuInitStream = kThirdNetworkInitStream;
 
 enum Counter : int { kIteration = 0, kNuStep = 1, kWStep = 2, kPolicyStep = 3, kNumCounters = 4 };
 
-// One network's parameters, gradients, Adam moments and step sizes for R replicas.
-struct Network {
-  DeviceArray<float> params, grads, m, v;
-  DeviceArray<StepSize> step_size;
-};
-
 }  // namespace
 
 void OptiDiceConfig::validate() const {
@@ -58,7 +51,9 @@ void OptiDiceConfig::validate() const {
 
 OptiDiceConfig OptiDiceConfig::paper_defaults(const std::string& env_id) {
   OptiDiceConfig c;
-  c.common = OffGladiusConfig::paper_defaults(env_id);  // throws for other environments
+  // The shared part of Off-GLADIUS's defaults (throws for other environments): one
+  // architecture and run length for every algorithm.
+  c.common = OffGladiusConfig::paper_defaults(env_id);
   ReplicaConfig& r = c.common.replicas.front();
   c.common.batch = 1024;
   c.alpha = 1.0f;
@@ -70,28 +65,30 @@ OptiDiceConfig OptiDiceConfig::paper_defaults(const std::string& env_id) {
 
 struct OptiDiceTrainer::Buffers {
   DeviceDataset data, initial;
-  Network nu, w, policy;
   DeviceArray<float> nu_init_grads;
   DeviceArray<std::uint64_t> sampler_seeds;
-  DeviceArray<std::int64_t> counters;
   SampledBatches batches;          // stream 0, from the dataset
   SampledBatches initial_batches;  // stream 1, from the episodes' first transitions
   DeviceArray<float> nu_hidden, nu_out, grad_nu, nu_init_hidden, nu_init_out, grad_nu_init;
   DeviceArray<float> w_hidden, e_out, grad_e, policy_hidden, logits, grad_logits;
-  DeviceArray<float> metrics;
 };
 
 OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDiceConfig config)
-    : backend_(backend),
+    : Trainer(backend, static_cast<int>(config.common.replicas.size()), "optidice", kNumCounters),
       config_(std::move(config)),
-      nu_layout_(MlpSpec{data.obs_dim, config_.common.hidden, 1}),
-      w_layout_(MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}),
-      policy_layout_(MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}),
       num_actions_(data.num_actions),
+      policy_(backend, "policy", MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions},
+              replicas(), kPolicyStep),
+      nu_(backend, "nu", MlpSpec{data.obs_dim, config_.common.hidden, 1}, replicas(), kNuStep),
+      w_(backend, "w", MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}, replicas(),
+         kWStep),
       buffers_(std::make_unique<Buffers>()) {
-  graph_key_ = unique_graph_key("optidice");
   config_.validate();
-  const OffGladiusConfig& c = config_.common;
+  // The policy first: it is the acting network (gladius/trainer.hpp).
+  register_network(policy_);
+  register_network(nu_);
+  register_network(w_);
+  const TrainerConfig& c = config_.common;
   const int R = replicas();
   const std::size_t B = static_cast<std::size_t>(c.batch);
   const std::size_t A = static_cast<std::size_t>(num_actions_);
@@ -105,33 +102,21 @@ OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDice
   }
   b.initial = upload_dataset_rows(backend_, data, starts);
 
-  auto make_network = [&](const MlpLayout& layout, std::uint64_t stream, bool w_rate) {
-    Network net;
-    const std::size_t total = layout.stride() * static_cast<std::size_t>(R);
-    net.params = backend_.allocate_array<float>(total);
-    net.grads = backend_.allocate_array<float>(total);
-    net.m = backend_.allocate_array<float>(total);
-    net.v = backend_.allocate_array<float>(total);
-    net.step_size = backend_.allocate_array<StepSize>(static_cast<std::size_t>(R));
-    std::vector<float> init(total);
+  auto initialise = [&](Network& net, std::uint64_t stream, bool w_rate) {
+    std::vector<std::uint64_t> seeds(static_cast<std::size_t>(R));
     std::vector<StepSize> lr(static_cast<std::size_t>(R));
     for (int r = 0; r < R; ++r) {
       const ReplicaConfig& rc = c.replicas[static_cast<std::size_t>(r)];
-      orthogonal_init(layout, derive_seed(rc.seed, stream), c.init_gain,
-                      init.data() + static_cast<std::size_t>(r) * layout.stride());
+      seeds[static_cast<std::size_t>(r)] = derive_seed(rc.seed, stream);
       lr[static_cast<std::size_t>(r)] = StepSize{w_rate ? rc.lr_xi : rc.lr_q, 0.0f, 0, 0};
     }
-    upload(backend_, net.params, init);
-    upload(backend_, net.step_size, lr);
-    return net;
+    net.initialise(backend_, seeds, c.init_gain, lr);
   };
-  b.nu = make_network(nu_layout_, kNuInitStream, false);
-  b.w = make_network(w_layout_, kWInitStream, true);
-  b.policy = make_network(policy_layout_, kPolicyInitStream, false);
-  b.nu_init_grads =
-      backend_.allocate_array<float>(nu_layout_.stride() * static_cast<std::size_t>(R));
+  initialise(nu_, kNuInitStream, false);
+  initialise(w_, kWInitStream, true);
+  initialise(policy_, kPolicyInitStream, false);
+  b.nu_init_grads = backend_.allocate_array<float>(nu_.total());
   b.sampler_seeds = upload_sampler_seeds(backend_, c.replicas);
-  b.counters = backend_.allocate_array<std::int64_t>(kNumCounters);
 
   const std::size_t rows = static_cast<std::size_t>(R) * B;
   b.batches = SampledBatches(backend_, R, c.batch, data.obs_dim);
@@ -139,19 +124,18 @@ OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDice
   auto hidden = [&](const MlpLayout& layout, std::size_t r) {
     return backend_.allocate_array<float>(std::max<std::size_t>(1, r * layout.hidden_total()));
   };
-  b.nu_hidden = hidden(nu_layout_, 2 * rows);
+  b.nu_hidden = hidden(nu_.layout, 2 * rows);
   b.nu_out = backend_.allocate_array<float>(2 * rows);
   b.grad_nu = backend_.allocate_array<float>(2 * rows);
-  b.nu_init_hidden = hidden(nu_layout_, rows);
+  b.nu_init_hidden = hidden(nu_.layout, rows);
   b.nu_init_out = backend_.allocate_array<float>(rows);
   b.grad_nu_init = backend_.allocate_array<float>(rows);
-  b.w_hidden = hidden(w_layout_, rows);
+  b.w_hidden = hidden(w_.layout, rows);
   b.e_out = backend_.allocate_array<float>(rows * A);
   b.grad_e = backend_.allocate_array<float>(rows * A);
-  b.policy_hidden = hidden(policy_layout_, rows);
+  b.policy_hidden = hidden(policy_.layout, rows);
   b.logits = backend_.allocate_array<float>(rows * A);
   b.grad_logits = backend_.allocate_array<float>(rows * A);
-  b.metrics = backend_.allocate_array<float>(static_cast<std::size_t>(R) * kNumMetrics);
   backend_.synchronize();
 }
 
@@ -159,21 +143,21 @@ OptiDiceTrainer::~OptiDiceTrainer() = default;
 
 void OptiDiceTrainer::iteration_body() {
   Buffers& b = *buffers_;
-  const OffGladiusConfig& c = config_.common;
+  const TrainerConfig& c = config_.common;
   const int R = replicas(), B = c.batch;
   const std::size_t pair_stride = b.batches.pair_stride;
-  const std::int64_t* iteration = b.counters.data() + kIteration;
+  const std::int64_t* iteration = iteration_counter();
   b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), iteration, 0);
   b.initial_batches.sample(backend_, b.initial.view, b.sampler_seeds.data(), iteration, 1);
   const float* obs = b.batches.obs(0);
   const float* init_obs = b.initial_batches.obs(0);
-  backend_.mlp_forward(nu_layout_, R, 2 * B, b.nu.params.data(), obs, pair_stride,
+  backend_.mlp_forward(nu_.layout, R, 2 * B, nu_.params.data(), obs, pair_stride,
                        b.nu_hidden.data(), b.nu_out.data());
-  backend_.mlp_forward(nu_layout_, R, B, b.nu.params.data(), init_obs, pair_stride,
+  backend_.mlp_forward(nu_.layout, R, B, nu_.params.data(), init_obs, pair_stride,
                        b.nu_init_hidden.data(), b.nu_init_out.data());
-  backend_.mlp_forward(w_layout_, R, B, b.w.params.data(), obs, pair_stride, b.w_hidden.data(),
+  backend_.mlp_forward(w_.layout, R, B, w_.params.data(), obs, pair_stride, b.w_hidden.data(),
                        b.e_out.data());
-  backend_.mlp_forward(policy_layout_, R, B, b.policy.params.data(), obs, pair_stride,
+  backend_.mlp_forward(policy_.layout, R, B, policy_.params.data(), obs, pair_stride,
                        b.policy_hidden.data(), b.logits.data());
   OptiDiceArgs loss;
   loss.replicas = R;
@@ -192,91 +176,24 @@ void OptiDiceTrainer::iteration_body() {
   loss.grad_nu_init = b.grad_nu_init.data();
   loss.grad_e = b.grad_e.data();
   loss.grad_logits = b.grad_logits.data();
-  loss.metrics = b.metrics.data();
+  loss.metrics = metrics();
   backend_.optidice_loss(loss);
 
-  backend_.mlp_backward(nu_layout_, R, 2 * B, b.nu.params.data(), obs, pair_stride,
-                        b.nu_hidden.data(), b.grad_nu.data(), b.nu.grads.data(), nullptr);
-  backend_.mlp_backward(nu_layout_, R, B, b.nu.params.data(), init_obs, pair_stride,
+  backend_.mlp_backward(nu_.layout, R, 2 * B, nu_.params.data(), obs, pair_stride,
+                        b.nu_hidden.data(), b.grad_nu.data(), nu_.grads.data(), nullptr);
+  backend_.mlp_backward(nu_.layout, R, B, nu_.params.data(), init_obs, pair_stride,
                         b.nu_init_hidden.data(), b.grad_nu_init.data(), b.nu_init_grads.data(),
                         nullptr);
-  backend_.add_to(b.nu.grads.data(), b.nu_init_grads.data(), b.nu.grads.size());
-  backend_.mlp_backward(w_layout_, R, B, b.w.params.data(), obs, pair_stride, b.w_hidden.data(),
-                        b.grad_e.data(), b.w.grads.data(), nullptr);
-  backend_.mlp_backward(policy_layout_, R, B, b.policy.params.data(), obs, pair_stride,
-                        b.policy_hidden.data(), b.grad_logits.data(), b.policy.grads.data(),
+  backend_.add_to(nu_.grads.data(), b.nu_init_grads.data(), nu_.grads.size());
+  backend_.mlp_backward(w_.layout, R, B, w_.params.data(), obs, pair_stride, b.w_hidden.data(),
+                        b.grad_e.data(), w_.grads.data(), nullptr);
+  backend_.mlp_backward(policy_.layout, R, B, policy_.params.data(), obs, pair_stride,
+                        b.policy_hidden.data(), b.grad_logits.data(), policy_.grads.data(),
                         nullptr);
-  auto adam = [&](const MlpLayout& layout, Network& net, Counter step) {
-    backend_.adam_step(AdamArgs{R, layout.stride(), net.params.data(), net.grads.data(),
-                                net.m.data(), net.v.data(), net.step_size.data(), c.adam,
-                                b.counters.data() + step, iteration});
-  };
-  adam(nu_layout_, b.nu, kNuStep);
-  adam(w_layout_, b.w, kWStep);
-  adam(policy_layout_, b.policy, kPolicyStep);
-  backend_.increment(b.counters.data() + kIteration);
-}
-
-void OptiDiceTrainer::train(std::int64_t n) {
-  if (n <= 0) return;
-  backend_.repeat(
-      graph_key_, [this] { iteration_body(); }, n);
-  iteration_ += n;
-}
-
-TrainingMetrics OptiDiceTrainer::read_metrics() {
-  return read_and_reset_metrics(backend_, buffers_->metrics.data(), replicas(), iteration_);
-}
-
-std::vector<float> OptiDiceTrainer::q_params() const {
-  const Buffers& b = *buffers_;
-  return download(backend_, b.policy.params.data(),
-                  policy_layout_.stride() * static_cast<std::size_t>(replicas()));
-}
-
-ReplicaState OptiDiceTrainer::state(int replica) const {
-  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
-  const Buffers& b = *buffers_;
-  const std::size_t ps = policy_layout_.stride(), po = static_cast<std::size_t>(replica) * ps;
-  const std::size_t ns = nu_layout_.stride(), no = static_cast<std::size_t>(replica) * ns;
-  ReplicaState s;
-  s.q_params = download(backend_, b.policy.params.data() + po, ps);
-  s.q_adam_m = download(backend_, b.policy.m.data() + po, ps);
-  s.q_adam_v = download(backend_, b.policy.v.data() + po, ps);
-  s.xi_params = download(backend_, b.nu.params.data() + no, ns);
-  s.xi_adam_m = download(backend_, b.nu.m.data() + no, ns);
-  s.xi_adam_v = download(backend_, b.nu.v.data() + no, ns);
-  return s;
-}
-
-std::vector<float> OptiDiceTrainer::evaluate_q(int replica, const std::vector<float>& obs,
-                                               int rows) const {
-  if (replica < 0 || replica >= replicas()) throw std::out_of_range("replica index");
-  const std::size_t d = static_cast<std::size_t>(policy_layout_.spec().input_dim);
-  if (rows <= 0 || obs.size() != static_cast<std::size_t>(rows) * d) {
-    throw std::invalid_argument("evaluate_q: expected rows x " + std::to_string(d) +
-                                " observation values");
-  }
-  return evaluate_mlp(
-      backend_, policy_layout_,
-      buffers_->policy.params.data() + static_cast<std::size_t>(replica) * policy_layout_.stride(),
-      obs, rows);
-}
-
-Checkpoint make_checkpoint(const OptiDiceTrainer& trainer) {
-  Checkpoint c;
-  c.algo = "optidice";
-  c.algo_settings = nlohmann::json{
-      {"alpha", trainer.config().alpha},
-      {"q_network", "policy logits"},
-      {"xi_network",
-       "nu"}}.dump();
-  c.q_spec = trainer.q_layout().spec();
-  c.xi_spec = trainer.nu_layout().spec();
-  c.config = trainer.config().common;
-  c.iteration = trainer.iteration();
-  for (int r = 0; r < trainer.replicas(); ++r) c.replicas.push_back(trainer.state(r));
-  return c;
+  nu_.adam_step(backend_, c.adam, counters());
+  w_.adam_step(backend_, c.adam, counters());
+  policy_.adam_step(backend_, c.adam, counters());
+  backend_.increment(iteration_counter());
 }
 
 }  // namespace gladius

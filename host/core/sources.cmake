@@ -4,10 +4,15 @@ set(gladius_core_sources
   core/device_buffer.cpp
   core/backend.cpp
   core/backend_factory.cpp
+  core/trainer_config.cpp
   core/off_gladius_config.cpp
   core/off_gladius_presets.cpp
   core/config_json.cpp
   core/trainer_support.cpp
+  core/network.cpp
+  core/trainer_state.cpp
+  core/trainer.cpp
+  core/algorithm_registry.cpp
   core/off_gladius_trainer.cpp
   core/cql_trainer.cpp
   core/optidice_trainer.cpp
@@ -16,6 +21,5 @@ set(gladius_core_sources
   core/input_file.cpp
   core/checkpoint.cpp
   core/tabular_mdp.cpp
-  core/algo_defaults.cpp
   core/sweep_grid.cpp
 )

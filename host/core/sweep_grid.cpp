@@ -8,10 +8,9 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "gladius/cql_trainer.hpp"
 #include "gladius/mlp.hpp"
 #include "gladius/off_gladius_config.hpp"
-#include "host/core/algo_defaults.hpp"
+#include "gladius/trainer.hpp"
 #include "host/core/toml_file.hpp"
 #include "host/core/toml_values.hpp"
 
@@ -51,24 +50,30 @@ int read_positive_int32(const TomlTable& root, const std::string& key, int max) 
   return root.integer<int>(key, 1, max);
 }
 
-std::vector<std::string> read_algos(const TomlTable& root) {
+std::vector<Algo> read_algos(const TomlTable& root) {
   const std::string& where = root.where();
   const cpptoml::table& table = root.table();
-  std::vector<std::string> algos;
+  std::vector<std::string> names;
   if (auto one = table.get_as<std::string>("algo")) {
-    algos.push_back(*one);
+    names.push_back(*one);
   } else if (auto list = table.get_array_of<std::string>("algo")) {
-    algos = *list;
-    if (algos.empty()) fail(where, "algo", "is an empty list; give at least one algorithm");
+    names = *list;
+    if (names.empty()) fail(where, "algo", "is an empty list; give at least one algorithm");
   } else {
-    fail(where, "algo", "must be off-gladius, cql, optidice or a list of them");
+    fail(where, "algo", "must be " + algo_choices() + " or a list of them");
   }
-  std::set<std::string> seen;
-  for (const std::string& a : algos) {
-    if (a != "off-gladius" && a != "cql" && a != "optidice") {
-      fail(where, "algo", "holds '" + a + "'; expected off-gladius, cql or optidice");
+  std::vector<Algo> algos;
+  for (const std::string& name : names) {
+    Algo algo{};
+    try {
+      algo = parse_algo(name);
+    } catch (const std::invalid_argument&) {
+      fail(where, "algo", "holds '" + name + "'; expected " + algo_choices());
     }
-    if (!seen.insert(a).second) fail(where, "algo", "lists '" + a + "' twice");
+    if (std::find(algos.begin(), algos.end(), algo) != algos.end()) {
+      fail(where, "algo", "lists '" + name + "' twice");
+    }
+    algos.push_back(algo);
   }
   return algos;
 }
@@ -176,17 +181,18 @@ SweepGrid load_sweep_grid(const std::filesystem::path& file) {
                            std::pair{"lambda", &g.lambda}, std::pair{"cql_alpha", &g.cql_alpha}}) {
     if (root.has(key)) *list = read_positive_list(root, key);
   }
-  if (root.has("cql_alpha") && std::find(g.algos.begin(), g.algos.end(), "cql") == g.algos.end()) {
+  if (root.has("cql_alpha") &&
+      std::find(g.algos.begin(), g.algos.end(), Algo::kCql) == g.algos.end()) {
     fail(where, "cql_alpha", "needs algo to include cql");
   }
   if (root.has("seeds")) g.seeds = read_seeds(root);
   if (root.has("iterations")) {
     g.iterations = read_positive_int(root, "iterations");
-    (void)root.integer<std::int64_t>("iterations", 1, OffGladiusConfig::kMaxIterations);
+    (void)root.integer<std::int64_t>("iterations", 1, TrainerConfig::kMaxIterations);
   }
   if (root.has("log_every")) g.log_every = read_positive_int(root, "log_every");
   if (root.has("eval_every")) g.eval_every = read_positive_int(root, "eval_every");
-  if (root.has("batch")) g.batch = read_positive_int32(root, "batch", OffGladiusConfig::kMaxBatch);
+  if (root.has("batch")) g.batch = read_positive_int32(root, "batch", TrainerConfig::kMaxBatch);
   if (root.has("xi_steps")) {
     g.xi_steps = read_positive_int32(root, "xi_steps", OffGladiusConfig::kMaxXiSteps);
   }
@@ -220,16 +226,14 @@ std::vector<SweepRun> expand_sweep(const SweepGrid& grid) {
   std::vector<SweepRun> runs;
   for (std::size_t d = 0; d < grid.datasets.size(); ++d) {
     const std::string& env = grid.datasets[d].env;
-    for (const std::string& algo : grid.algos) {
-      const ReplicaConfig base = algo_common_defaults(algo, env).replicas.front();
-      const bool cql = algo == "cql", gladius = algo == "off-gladius";
+    for (const Algo algo : grid.algos) {
+      const AlgoConfig defaults = default_algo_config(algo, env);
+      const ReplicaConfig base = common_config(defaults).replicas.front();
+      const bool cql = algo == Algo::kCql, gladius = algo == Algo::kOffGladius;
       std::vector<std::optional<float>> alphas = {std::nullopt};
       if (cql) {
         alphas.clear();
-        if (grid.cql_alpha.empty()) {
-          alphas.push_back(is_paper_env(env) ? CqlConfig::paper_defaults(env).alpha
-                                             : CqlConfig{}.alpha);
-        }
+        if (grid.cql_alpha.empty()) alphas.push_back(std::get<CqlConfig>(defaults).alpha);
         for (float a : grid.cql_alpha) alphas.push_back(a);
       }
       auto or_default = [](const std::vector<float>& list, float fallback) {
@@ -255,7 +259,7 @@ std::vector<SweepRun> expand_sweep(const SweepGrid& grid) {
                 if (gladius) r.lambda_used = l;
                 r.cql_alpha = alpha;
                 r.seed = seed;
-                r.name = grid.datasets[d].label + "/" + algo + "/";
+                r.name = grid.datasets[d].label + "/" + std::string(algo_name(algo)) + "/";
                 if (alpha) r.name += "cql_alpha=" + format_float(*alpha) + ",";
                 r.name += "lr_q=" + format_float(q);
                 if (r.lr_xi_used) r.name += ",lr_xi=" + format_float(x);
@@ -299,7 +303,7 @@ std::pair<std::size_t, std::size_t> parse_shard(const std::string& text) {
 }
 
 std::vector<std::vector<SweepRun>> pack_runs(const std::vector<SweepRun>& runs) {
-  using Key = std::tuple<std::size_t, std::string, std::optional<float>>;
+  using Key = std::tuple<std::size_t, Algo, std::optional<float>>;
   std::map<Key, std::size_t> index;
   std::vector<std::vector<SweepRun>> groups;
   for (const SweepRun& r : runs) {

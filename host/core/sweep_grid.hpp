@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "gladius/trainer.hpp"
+
 namespace gladius {
 
 // One [[dataset]] entry: the environment it comes from ("none": no evaluation), the Minari
@@ -20,7 +22,7 @@ struct SweepDataset {
 // The grid as written. Empty lists (never allowed in the file) mean "the algorithm's
 // per-environment default"; absent scalars likewise.
 struct SweepGrid {
-  std::vector<std::string> algos;
+  std::vector<Algo> algos;
   std::vector<SweepDataset> datasets;
   std::vector<float> lr_q, lr_xi, lambda, cql_alpha;
   std::vector<std::uint64_t> seeds = {0};
@@ -37,7 +39,7 @@ SweepGrid load_sweep_grid(const std::filesystem::path& file);
 struct SweepRun {
   std::size_t id = 0;
   std::size_t dataset = 0;  // index into SweepGrid::datasets
-  std::string algo;
+  Algo algo = Algo::kOffGladius;
   float lr_q = 0, lr_xi = 0, lambda = 0;
   std::optional<float> lr_xi_used, lambda_used;  // absent where the algorithm ignores them
   std::optional<float> cql_alpha;                // CQL only

@@ -10,7 +10,8 @@
 #include "gladius/backend.hpp"
 #include "gladius/dataset.hpp"
 #include "gladius/off_gladius_config.hpp"
-#include "gladius/off_gladius_trainer.hpp"
+#include "gladius/trainer_config.hpp"
+#include "gladius/training_metrics.hpp"
 
 namespace gladius {
 

@@ -42,8 +42,8 @@ TEST(CqlCli, TrainThenQOnATabularDataset) {
   EXPECT_EQ(record.at("algo"), "cql");
   EXPECT_FLOAT_EQ(record.at("cql").at("alpha").get<float>(), 0.5f);
   const Checkpoint c = load_checkpoint(run_dir / "checkpoint-300.gckpt");
-  EXPECT_EQ(c.algo, "cql");
-  EXPECT_EQ(c.iteration, 300);
+  EXPECT_EQ(c.algo(), Algo::kCql);
+  EXPECT_EQ(c.iteration(), 300);
 
   std::istringstream metrics(test::read_text(run_dir / "metrics.jsonl"));
   std::string line;

@@ -40,9 +40,9 @@ TEST(OptiDiceCli, TrainThenQOnATabularDataset) {
   EXPECT_EQ(record.at("algo"), "optidice");
   EXPECT_FLOAT_EQ(record.at("optidice").at("alpha").get<float>(), 0.5f);
   const Checkpoint c = load_checkpoint(run_dir / "checkpoint-200.gckpt");
-  EXPECT_EQ(c.algo, "optidice");
-  EXPECT_EQ(c.q_spec.output_dim, 3);   // policy logits
-  EXPECT_EQ(c.xi_spec.output_dim, 1);  // nu
+  EXPECT_EQ(c.algo(), Algo::kOptiDice);
+  EXPECT_EQ(c.acting_network().spec.output_dim, 3);  // policy logits
+  EXPECT_EQ(c.state.network("nu").spec.output_dim, 1);
 
   const CliResult q =
       run_cli("q --checkpoint " + quoted(run_dir) + " --obs " + quoted(data / "states.csv"),

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "gladius/checkpoint.hpp"
+#include "gladius/off_gladius_trainer.hpp"
 #include "gladius/tabular_mdp.hpp"
 
 namespace gladius {
@@ -41,17 +42,18 @@ TEST(Checkpoint, RoundTripAndExactResume) {
   const fs::path dir = scratch("roundtrip");
   save_checkpoint(dir / "checkpoint-7.gckpt", make_checkpoint(trainer));
   const Checkpoint c = load_checkpoint(resolve_checkpoint(dir));
-  EXPECT_EQ(c.iteration, 7);
-  EXPECT_EQ(c.q_spec, trainer.q_layout().spec());
-  EXPECT_EQ(c.config.replicas, f.config.replicas);
-  ASSERT_EQ(c.replicas.size(), 2u);
-  EXPECT_EQ(c.replicas[1].q_params, trainer.state(1).q_params);
-  EXPECT_EQ(c.replicas[0].xi_adam_v, trainer.state(0).xi_adam_v);
+  EXPECT_EQ(c.iteration(), 7);
+  EXPECT_EQ(c.acting_network().spec, trainer.q_layout().spec());
+  EXPECT_EQ(c.common().replicas, f.config.replicas);
+  ASSERT_EQ(c.replicas(), 2);
+  EXPECT_EQ(c.state.network("q").replica_params(1), trainer.state(1).q_params);
+  const NetworkState& xi = c.state.network("xi");
+  EXPECT_EQ(std::vector<float>(xi.adam_v.begin(), xi.adam_v.begin() + xi.stride()),
+            trainer.state(0).xi_adam_v);
 
   // Continuing the original and a restored copy gives the same bits.
-  OffGladiusTrainer resumed(*backend, f.data, c.config);
-  for (int r = 0; r < 2; ++r) resumed.restore(r, c.replicas[r]);
-  resumed.set_iteration(c.iteration);
+  OffGladiusTrainer resumed(*backend, f.data, std::get<OffGladiusConfig>(c.config));
+  restore_checkpoint(resumed, c);
   trainer.train(5);
   resumed.train(5);
   for (int r = 0; r < 2; ++r) {

@@ -42,22 +42,25 @@ fs::path scratch() {
 // Two replicas of a 4-8-2 Q network and a 4-2 xi network.
 Checkpoint valid_checkpoint() {
   Checkpoint c;
-  c.q_spec = MlpSpec{4, {8}, 2};
-  c.xi_spec = MlpSpec{4, {}, 2};
-  c.config.hidden = {8};
-  c.config.replicas = {ReplicaConfig{1, 1e-3f, 1e-3f, 0.5f}, ReplicaConfig{2, 1e-3f, 1e-3f, 1.0f}};
-  c.iteration = 12;
-  const MlpLayout q(c.q_spec), xi(c.xi_spec);
-  for (int r = 0; r < 2; ++r) {
-    ReplicaState s;
-    s.q_params.assign(q.stride(), 0.5f);
-    s.q_adam_m.assign(q.stride(), -0.25f);
-    s.q_adam_v.assign(q.stride(), 0.125f);
-    s.xi_params.assign(xi.stride(), 0.75f);
-    s.xi_adam_m.assign(xi.stride(), 0.0f);
-    s.xi_adam_v.assign(xi.stride(), 0.0625f);
-    c.replicas.push_back(s);
-  }
+  OffGladiusConfig config;
+  config.hidden = {8};
+  config.replicas = {ReplicaConfig{1, 1e-3f, 1e-3f, 0.5f}, ReplicaConfig{2, 1e-3f, 1e-3f, 1.0f}};
+  c.config = config;
+  c.state.iteration = 12;
+  c.state.replicas = 2;
+  auto network = [](const char* name, const MlpSpec& spec, float params, float m, float v) {
+    NetworkState n;
+    n.name = name;
+    n.spec = spec;
+    n.adam_step = 12;
+    const std::size_t total = 2 * MlpLayout(spec).stride();
+    n.params.assign(total, params);
+    n.adam_m.assign(total, m);
+    n.adam_v.assign(total, v);
+    return n;
+  };
+  c.state.networks = {network("q", MlpSpec{4, {8}, 2}, 0.5f, -0.25f, 0.125f),
+                      network("xi", MlpSpec{4, {}, 2}, 0.75f, 0.0f, 0.0625f)};
   return c;
 }
 

@@ -36,25 +36,30 @@ inline std::filesystem::path scratch_dir() {
 inline Checkpoint linear_q_checkpoint(int obs_dim, int actions, const std::vector<float>& w,
                                       const std::vector<float>& b) {
   Checkpoint c;
-  c.q_spec = MlpSpec{obs_dim, {}, actions};
-  c.xi_spec = c.q_spec;
-  c.config.hidden = {};
-  c.config.replicas = {ReplicaConfig{}};
-  c.iteration = 7;
-  const MlpLayout layout(c.q_spec);
-  ReplicaState s;
-  s.q_params.assign(layout.stride(), 0.0f);
+  OffGladiusConfig config;
+  config.hidden = {};
+  config.replicas = {ReplicaConfig{}};
+  c.config = config;
+  c.state.iteration = 7;
+  c.state.replicas = 1;
+  const MlpSpec spec{obs_dim, {}, actions};
+  const MlpLayout layout(spec);
+  NetworkState q;
+  q.name = "q";
+  q.spec = spec;
+  q.adam_step = 7;
+  q.params.assign(layout.stride(), 0.0f);
   const LayerSlice& layer = layout.layers().front();
   std::copy(w.begin(), w.end(),
-            s.q_params.begin() + static_cast<std::ptrdiff_t>(layer.weight_offset));
-  std::copy(b.begin(), b.end(),
-            s.q_params.begin() + static_cast<std::ptrdiff_t>(layer.bias_offset));
-  s.q_adam_m.assign(layout.stride(), 0.0f);
-  s.q_adam_v.assign(layout.stride(), 0.0f);
-  s.xi_params.assign(layout.stride(), 0.0f);
-  s.xi_adam_m.assign(layout.stride(), 0.0f);
-  s.xi_adam_v.assign(layout.stride(), 0.0f);
-  c.replicas.push_back(std::move(s));
+            q.params.begin() + static_cast<std::ptrdiff_t>(layer.weight_offset));
+  std::copy(b.begin(), b.end(), q.params.begin() + static_cast<std::ptrdiff_t>(layer.bias_offset));
+  q.adam_m.assign(layout.stride(), 0.0f);
+  q.adam_v.assign(layout.stride(), 0.0f);
+  NetworkState xi = q;
+  xi.name = "xi";
+  xi.adam_step = 7 * config.xi_steps;
+  xi.params.assign(layout.stride(), 0.0f);
+  c.state.networks = {q, xi};
   return c;
 }
 

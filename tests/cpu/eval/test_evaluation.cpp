@@ -99,8 +99,8 @@ TEST(QPolicy, GreedyPicksTheArgmax) {
   auto backend = make_cpu_backend(1);
   // Three actions over a 2-d observation: Q = (x0, x1, -x0 - x1 + 0.5).
   const Checkpoint c = test::linear_q_checkpoint(2, 3, {1, 0, 0, 1, -1, -1}, {0, 0, 0.5f});
-  auto policy = make_q_policy(*backend, MlpLayout(c.q_spec), c.replicas[0].q_params,
-                              QPolicyKind::kGreedy, 1.0f, 5);
+  auto policy = make_q_policy(*backend, MlpLayout(c.acting_network().spec),
+                              c.acting_network().params, QPolicyKind::kGreedy, 1.0f, 5);
   const std::vector<float> obs = {2, 1, 1, 3, -1, -2, 0, 0, 7, 7};
   const std::vector<std::uint8_t> active = {1, 1, 1, 1, 0};
   std::vector<int> actions(5, -1);
@@ -115,8 +115,8 @@ TEST(QPolicy, GreedyPicksTheArgmax) {
 TEST(QPolicy, GreedyOfAControllerShapedQScoresLikeTheController) {
   auto backend = make_cpu_backend(1);
   const Checkpoint c = controller_checkpoint();
-  auto greedy = make_q_policy(*backend, MlpLayout(c.q_spec), c.replicas[0].q_params,
-                              QPolicyKind::kGreedy, 1.0f, 4);
+  auto greedy = make_q_policy(*backend, MlpLayout(c.acting_network().spec),
+                              c.acting_network().params, QPolicyKind::kGreedy, 1.0f, 4);
   const auto q = evaluate_policy("CartPole-v1", *greedy, 4, 5);
   const auto h = evaluate("CartPole-v1", "heuristic", 4, 5, 4);
   EXPECT_EQ(q.returns, h.returns);
@@ -127,15 +127,15 @@ TEST(QPolicy, SoftmaxSamplesPiAndIsSeeded) {
   auto backend = make_cpu_backend(1);
   // Constant Q = (0, 1, 2) with lambda 1: pi = softmax(0, 1, 2).
   const Checkpoint c = test::linear_q_checkpoint(2, 3, {0, 0, 0, 0, 0, 0}, {0, 1, 2});
-  const MlpLayout layout(c.q_spec);
+  const MlpLayout layout(c.acting_network().spec);
   std::vector<float> pi(3);
   const float q[3] = {0, 1, 2};
   soft_policy(q, 3, 1.0f, pi.data());
   constexpr int kSlots = 50, kSteps = 200;
-  auto a =
-      make_q_policy(*backend, layout, c.replicas[0].q_params, QPolicyKind::kSoftmax, 1.0f, kSlots);
-  auto b =
-      make_q_policy(*backend, layout, c.replicas[0].q_params, QPolicyKind::kSoftmax, 1.0f, kSlots);
+  auto a = make_q_policy(*backend, layout, c.acting_network().params, QPolicyKind::kSoftmax, 1.0f,
+                         kSlots);
+  auto b = make_q_policy(*backend, layout, c.acting_network().params, QPolicyKind::kSoftmax, 1.0f,
+                         kSlots);
   for (int i = 0; i < kSlots; ++i) {
     a->begin_episode(i, 100 + static_cast<std::uint64_t>(i));
     b->begin_episode(i, 100 + static_cast<std::uint64_t>(i));
@@ -157,7 +157,7 @@ TEST(QPolicy, SoftmaxSamplesPiAndIsSeeded) {
 TEST(QPolicy, RefusesAMismatchedNetwork) {
   const Checkpoint c = controller_checkpoint();
   try {
-    check_q_network_fits(c.q_spec, "LunarLander-v3", "ckpt");
+    check_q_network_fits(c.acting_network().spec, "LunarLander-v3", "ckpt");
     ADD_FAILURE() << "accepted a CartPole Q for LunarLander";
   } catch (const std::invalid_argument& e) {
     const std::string m = e.what();
@@ -165,10 +165,10 @@ TEST(QPolicy, RefusesAMismatchedNetwork) {
     EXPECT_NE(m.find("obs dim 8"), std::string::npos) << m;
     EXPECT_NE(m.find("4 actions"), std::string::npos) << m;
   }
-  EXPECT_NO_THROW(check_q_network_fits(c.q_spec, "CartPole-v1", "ckpt"));
+  EXPECT_NO_THROW(check_q_network_fits(c.acting_network().spec, "CartPole-v1", "ckpt"));
   auto backend = make_cpu_backend(1);
-  EXPECT_THROW(make_q_policy(*backend, MlpLayout(c.q_spec), std::vector<float>(3, 0.0f),
-                             QPolicyKind::kGreedy, 1.0f, 1),
+  EXPECT_THROW(make_q_policy(*backend, MlpLayout(c.acting_network().spec),
+                             std::vector<float>(3, 0.0f), QPolicyKind::kGreedy, 1.0f, 1),
                std::invalid_argument);
 }
 

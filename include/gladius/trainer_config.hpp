@@ -1,0 +1,69 @@
+// The settings every algorithm shares (docs/DESIGN.md sections 1.9 and 2.3): the networks'
+// shape and initialisation, the batch, the discount, Adam's constants, the run length, the log
+// interval and the replicas. An algorithm's own settings live in its config beside this one
+// (OffGladiusConfig, CqlConfig, OptiDiceConfig).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "gladius/adam.hpp"
+#include "gladius/soft_bellman.hpp"
+
+namespace gladius {
+
+// What one replica (one independent run) owns. Every algorithm reads the seed and lr_q; lr_xi is
+// the second network's rate (Off-GLADIUS's xi, OptiDICE's w); lambda is Off-GLADIUS's
+// temperature and, for every algorithm, the temperature of softmax evaluation. The stabilisers
+// (docs/DESIGN.md section 12) are read by Off-GLADIUS only, all off by default (the paper):
+//   debias_weight, huber, abs_residual: the descent loss's DescentShape (gladius/soft_bellman.hpp);
+//   grad_clip, weight_decay: the Adam step's (gladius/adam.hpp), for both networks;
+//   lr_decay k: lr_t = lr / (1 + k t) for both networks, t the iterations completed before the
+//               update (the authors' public code's decay; needs schedule = constant);
+//   init_bias, init_bias_from_data: the output biases of Q and xi start at init_bias, or at the
+//               dataset's mean reward / (1 - gamma), the value of earning the average reward
+//               forever (instead of 0).
+// Per replica, so that a grid over them trains in one launch.
+struct ReplicaConfig {
+  std::uint64_t seed = 0;
+  float lr_q = 3e-4f;
+  float lr_xi = 3e-3f;
+  float lambda = 1.0f;
+  float debias_weight = 1.0f;
+  float huber = 0.0f;
+  bool abs_residual = false;
+  float grad_clip = 0.0f;
+  float weight_decay = 0.0f;
+  float lr_decay = 0.0f;
+  float init_bias = 0.0f;
+  bool init_bias_from_data = false;
+  bool operator==(const ReplicaConfig&) const = default;
+
+  DescentShape descent_shape() const {
+    return DescentShape{debias_weight, huber, abs_residual ? 1 : 0, 0};
+  }
+};
+
+struct TrainerConfig {
+  float gamma = 0.99f;
+  int batch = 1024;
+  std::int64_t iterations = 20000;
+  std::vector<int> hidden = {128, 128};
+  float init_gain = 1.41421356f;  // orthogonal init gain sqrt(2)
+  AdamConfig adam;
+  std::int64_t log_every = 1000;
+  // One entry per replica; the defaults are one run with seed 0. (Sized, not brace-initialised:
+  // GCC 12 warns that an initializer_list member default of a base class may be uninitialised.)
+  std::vector<ReplicaConfig> replicas = std::vector<ReplicaConfig>(1);
+
+  // Throws std::invalid_argument naming the field, its value and the accepted range.
+  void validate() const;
+
+  // Upper bounds validate() enforces: beyond them the rows one iteration samples no longer fit
+  // the int row counts of the backends, and no run of that length would ever finish.
+  static constexpr int kMaxBatch = 1 << 24;
+  static constexpr std::int64_t kMaxRowsPerIteration = std::int64_t{1} << 30;
+  static constexpr std::int64_t kMaxIterations = std::int64_t{1} << 40;
+};
+
+}  // namespace gladius
