@@ -161,7 +161,7 @@ TEST_F(CudaBackendTest, StabilisedTrainerAgreesWithCpuBackend) {
     EXPECT_GT(mg.td_term[r], 0.0);
   }
   const std::vector<float> probe = gpu_test::random_floats(64 * 4, rng);
-  const ProbeDiagnostics pg = on_gpu.probe(probe, 64), pc = on_cpu.probe(probe, 64);
+  const ProbeDiagnostics pg = on_gpu.probe(probe, 64).value(), pc = on_cpu.probe(probe, 64).value();
   for (int r = 0; r < on_gpu.replicas(); ++r) {
     EXPECT_NEAR(pg.q_grad_norm[r], pc.q_grad_norm[r], 1e-3 * pc.q_grad_norm[r]);
     EXPECT_NEAR(pg.xi_grad_norm[r], pc.xi_grad_norm[r], 1e-3 * pc.xi_grad_norm[r]);
