@@ -232,6 +232,7 @@ void BM_AdamStep(benchmark::State& state) {
   a.v = f.v.data();
   a.step_size = f.step_size.data();
   a.step = f.counters.data();
+  a.schedule_clock = f.counters.data() + 1;  // the kernel reads it: never null
   time_op(state, f, "adam", [&] { f.backend->adam_step(a); });
   state.counters["GB/s"] = benchmark::Counter(28.0 * double(a.stride) * f.R,
                                               benchmark::Counter::kIsIterationInvariantRate);

@@ -9,7 +9,11 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "gladius/backend.hpp"
+#include "gladius/adam.hpp"
+#include "gladius/cql.hpp"
+#include "gladius/optidice.hpp"
+#include "gladius/sample_layout.hpp"
+#include "gladius/soft_bellman.hpp"
 #include "kernels/mlp_shape.hpp"
 
 namespace gladius::kernels {

@@ -1,7 +1,7 @@
 // Sample-and-gather: per replica r, relative stream j < S and batch row n,
 //   i = sample_index(seeds[r], *iteration, stream + j, n, size)   (Philox, gladius/philox.hpp)
-//   obs_pair[r][j B + n] = obs[i],  obs_pair[r][(S + (j + 1) % S) B + n] = next_obs[i],
-//   action/reward/mask[j][r][n] = .[i]                          (the layout of SampleArgs)
+//   obs_pair[r][obs_row(j) + n] = obs[i],  obs_pair[r][next_obs_row(j) + n] = next_obs[i],
+//   action/reward/mask[meta_offset(j, r) + n] = .[i]            (gladius/sample_layout.hpp)
 // Grid (row chunks of 256, replicas, streams). Each thread draws one index into shared memory; the
 // block then copies the observation rows cooperatively (consecutive threads, consecutive
 // floats). *iteration is read on the device, so a graph replay draws a fresh batch.
@@ -18,11 +18,11 @@ __global__ void __launch_bounds__(kSampleThreads)
     sample_transitions_kernel(DatasetView data, SampleArgs args) {
   __shared__ std::uint32_t index[kSampleThreads];
   const int r = blockIdx.y, j = blockIdx.z;
-  const int streams = args.streams;
+  const SampleLayout layout = args.layout(data.obs_dim);
   const int row0 = blockIdx.x * kSampleThreads;
   const int rows = min(kSampleThreads, args.batch - row0);
   const std::int64_t iteration = *args.iteration;
-  const std::size_t out_row = (std::size_t(j) * args.replicas + r) * args.batch + row0;
+  const std::size_t out_row = layout.meta_offset(j, r, args.replicas) + row0;
 
   if (int(threadIdx.x) < rows) {
     const std::uint32_t n = row0 + threadIdx.x;
@@ -36,10 +36,9 @@ __global__ void __launch_bounds__(kSampleThreads)
   __syncthreads();
 
   const int d = data.obs_dim;
-  const std::size_t pair = std::size_t(r) * 2 * streams * args.batch;
-  float* __restrict__ s = args.obs_pair + (pair + std::size_t(j) * args.batch + row0) * d;
-  float* __restrict__ s_next =
-      args.obs_pair + (pair + std::size_t(streams + (j + 1) % streams) * args.batch + row0) * d;
+  float* const pair = args.obs_pair + std::size_t(r) * layout.replica_floats();
+  float* __restrict__ s = pair + (layout.obs_row(j) + row0) * d;
+  float* __restrict__ s_next = pair + (layout.next_obs_row(j) + row0) * d;
   const float* __restrict__ obs = data.obs;
   const float* __restrict__ next_obs = data.next_obs;
   // Unrolled so that several rows' loads are in flight at once (they are independent).

@@ -3,6 +3,7 @@ set(gladius_core_sources
   core/orthogonal_init.cpp
   core/device_buffer.cpp
   core/backend.cpp
+  core/operation_args.cpp
   core/backend_factory.cpp
   core/trainer_config.cpp
   core/off_gladius_config.cpp

@@ -28,7 +28,7 @@ std::string unique_graph_key(const std::string& algorithm) {
 DeviceDataset upload_training_dataset(Backend& backend, const Dataset& data) {
   data.validate("training dataset");
   if (data.size() == 0) throw std::invalid_argument("the training dataset has no transitions");
-  if (data.size() > 0xffffffffLL) {
+  if (data.size() > kMaxDatasetRows) {
     throw std::invalid_argument("the training dataset has more than 2^32 transitions");
   }
   std::vector<std::size_t> all(static_cast<std::size_t>(data.size()));
@@ -83,11 +83,8 @@ DeviceArray<std::uint64_t> upload_sampler_seeds(Backend& backend,
 
 SampledBatches::SampledBatches(Backend& backend, int replicas_, int batch_, int obs_dim,
                                int streams_)
-    : replicas(replicas_),
-      batch(batch_),
-      streams(streams_),
-      pair_stride(std::size_t(2) * streams_ * batch_ * obs_dim),
-      obs_dim_(obs_dim) {
+    : replicas(replicas_), batch(batch_), streams(streams_), layout{batch_, obs_dim, streams_} {
+  pair_stride = layout.replica_floats();
   const std::size_t rows = std::size_t(streams_) * replicas_ * batch_;
   obs_pair = backend.allocate_array<float>(rows * 2 * obs_dim);
   reward = backend.allocate_array<float>(rows);

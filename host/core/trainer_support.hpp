@@ -53,8 +53,8 @@ DeviceDataset upload_dataset_rows(Backend& backend, const Dataset& data,
 DeviceArray<std::uint64_t> upload_sampler_seeds(Backend& backend,
                                                 const std::vector<ReplicaConfig>& replicas);
 
-// The batches a trainer draws per iteration, in the layout of SampleArgs: per replica 2 S B
-// observation rows (S = streams), and S x R x B actions, rewards and masks.
+// The batches a trainer draws per iteration, in the SampleLayout (gladius/sample_layout.hpp):
+// per replica 2 S B observation rows (S = streams), and S x R x B actions, rewards and masks.
 struct SampledBatches {
   DeviceArray<float> obs_pair, reward, mask;
   DeviceArray<std::int32_t> action;
@@ -62,6 +62,7 @@ struct SampledBatches {
   int batch = 0;
   int streams = 1;
   std::size_t pair_stride = 0;  // obs_pair floats from one replica to the next
+  SampleLayout layout;
 
   SampledBatches() = default;
   SampledBatches(Backend& backend, int replicas, int batch, int obs_dim, int streams = 1);
@@ -69,12 +70,12 @@ struct SampledBatches {
   // Draws Philox streams first_stream .. first_stream + streams - 1 from `data`.
   void sample(Backend& backend, const DatasetView& data, const std::uint64_t* seeds,
               const std::int64_t* iteration, std::uint32_t first_stream);
-  // Stream j's s rows (its s' rows follow for the last stream; see SampleArgs).
-  const float* obs(int j) const { return obs_pair.data() + std::size_t(j) * batch * obs_dim_; }
-  // Stream j's s' rows: row (S + (j + 1) % S) B of each replica. Those of streams 0 .. S - 2
-  // follow one another from next_obs(0) on.
+  // Stream j's s rows of replica 0 (its s' rows follow for the last stream).
+  const float* obs(int j) const { return obs_pair.data() + layout.obs_row(j) * layout.obs_dim; }
+  // Stream j's s' rows of replica 0. Those of streams 0 .. S - 2 follow one another from
+  // next_obs(0) on.
   const float* next_obs(int j) const {
-    return obs_pair.data() + std::size_t(streams + (j + 1) % streams) * batch * obs_dim_;
+    return obs_pair.data() + layout.next_obs_row(j) * layout.obs_dim;
   }
   // Stream j's actions, rewards and masks of replica 0 (replica r follows at r B).
   const std::int32_t* actions(int j) const { return action.data() + meta_offset(j); }
@@ -82,8 +83,7 @@ struct SampledBatches {
   const float* masks(int j) const { return mask.data() + meta_offset(j); }
 
  private:
-  std::size_t meta_offset(int j) const { return std::size_t(j) * replicas * batch; }
-  int obs_dim_ = 0;
+  std::size_t meta_offset(int j) const { return layout.meta_offset(j, 0, replicas); }
 };
 
 // A key for Backend::repeat() that no other trainer uses: a captured iteration bakes in its

@@ -97,8 +97,7 @@ class CpuBackend final : public Backend {
   }
 
   void soft_bellman_descent(const DescentArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "soft_bellman_descent needs replicas, batch > 0 and 1 <= actions <= 64");
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t width = static_cast<std::size_t>(a.actions);
     for_replicas(a.replicas, [&](int r) {
@@ -118,14 +117,11 @@ class CpuBackend final : public Backend {
   }
 
   void soft_bellman_ascent(const AscentArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "soft_bellman_ascent needs replicas, batch > 0 and 1 <= actions <= 64");
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t width = static_cast<std::size_t>(a.actions);
     const std::size_t q_next_stride =
         a.q_next_replica_stride != 0 ? a.q_next_replica_stride : rows * width;
-    require(q_next_stride >= rows * width,
-            "soft_bellman_ascent needs q_next_replica_stride = 0 or >= batch * actions");
     for_replicas(a.replicas, [&](int r) {
       const float loss = cpu::ascent_batch<float>(
           a.batch, a.actions, a.lambda[r], a.q_next + r * q_next_stride, a.xi + r * rows * width,
@@ -137,11 +133,7 @@ class CpuBackend final : public Backend {
   }
 
   void cql_loss(const CqlArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "cql_loss needs replicas, batch > 0 and 1 <= actions <= 64");
-    require(a.q && a.q_next && a.q_target_next && a.action && a.reward && a.mask && a.grad_q &&
-                a.metrics,
-            "cql_loss got a null array");
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t block = rows * static_cast<std::size_t>(a.actions);
     for_replicas(a.replicas, [&](int r) {
@@ -159,11 +151,7 @@ class CpuBackend final : public Backend {
   }
 
   void optidice_loss(const OptiDiceArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "optidice_loss needs replicas, batch > 0 and 1 <= actions <= 64");
-    require(a.nu && a.nu_init && a.e && a.logits && a.action && a.reward && a.mask && a.grad_nu &&
-                a.grad_nu_init && a.grad_e && a.grad_logits && a.metrics,
-            "optidice_loss got a null array");
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t block = rows * static_cast<std::size_t>(a.actions);
     for_replicas(a.replicas, [&](int r) {
@@ -182,9 +170,7 @@ class CpuBackend final : public Backend {
   }
 
   void adam_step(const AdamArgs& a) override {
-    require(a.replicas > 0 && a.params && a.grads && a.m && a.v && a.step_size && a.step &&
-                a.schedule_clock,
-            "adam_step got an empty or null argument");
+    a.validate();
     const long long t = *a.step + 1;
     const long long clock = *a.schedule_clock + 1;
     const float bias1 = adam_bias_correction(a.config.beta1, t);
@@ -207,22 +193,18 @@ class CpuBackend final : public Backend {
   }
 
   void sample_transitions(const DatasetView& d, const SampleArgs& a) override {
-    require(d.size > 0 && d.size <= 0xffffffffLL, "sample_transitions needs 0 < size < 2^32");
-    require(a.replicas > 0 && a.batch > 0 && a.streams > 0 && a.seeds && a.iteration &&
-                a.obs_pair && a.action && a.reward && a.mask,
-            "sample_transitions got an empty or null argument");
+    a.validate(d);
     const std::size_t dim = static_cast<std::size_t>(d.obs_dim);
     const std::size_t batch = static_cast<std::size_t>(a.batch);
-    const std::size_t streams = static_cast<std::size_t>(a.streams);
-    const std::size_t replicas = static_cast<std::size_t>(a.replicas);
+    const SampleLayout layout = a.layout(d.obs_dim);
     const std::int64_t iteration = *a.iteration;
-    for (std::size_t r = 0; r < replicas; ++r) {
-      float* pair = a.obs_pair + r * 2 * streams * batch * dim;
-      for (std::size_t j = 0; j < streams; ++j) {
-        float* s = pair + j * batch * dim;
-        float* s_next = pair + (streams + (j + 1) % streams) * batch * dim;
-        const std::size_t meta = (j * replicas + r) * batch;
-        const auto stream = static_cast<std::uint32_t>(a.stream + j);
+    for (int r = 0; r < a.replicas; ++r) {
+      float* pair = a.obs_pair + static_cast<std::size_t>(r) * layout.replica_floats();
+      for (int j = 0; j < a.streams; ++j) {
+        float* s = pair + layout.obs_row(j) * dim;
+        float* s_next = pair + layout.next_obs_row(j) * dim;
+        const std::size_t meta = layout.meta_offset(j, r, a.replicas);
+        const auto stream = static_cast<std::uint32_t>(a.stream + static_cast<std::uint32_t>(j));
         for (std::size_t i = 0; i < batch; ++i) {
           const std::size_t k =
               sample_index(a.seeds[r], iteration, stream, static_cast<std::uint32_t>(i),

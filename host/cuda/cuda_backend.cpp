@@ -42,35 +42,6 @@ void require_pointer(const char* operation, const char* name, const void* pointe
   if (pointer == nullptr) bad_argument(operation, std::string(name) + " must not be null");
 }
 
-void require_actions(const char* operation, int actions) {
-  if (actions <= 0 || actions > kMaxActions)
-    bad_argument(operation, "actions must be in [1, " + std::to_string(kMaxActions) + "] (got " +
-                                std::to_string(actions) + ")");
-}
-
-// The shape every loss kernel takes: R replicas of `batch` transitions over `actions` actions.
-void require_loss_shape(const char* operation, int replicas, int batch, int actions) {
-  require_replicas(operation, replicas);
-  require_positive(operation, "batch", batch);
-  require_actions(operation, actions);
-}
-
-void require_ascent_args(const char* operation, const AscentArgs& args) {
-  require_loss_shape(operation, args.replicas, args.batch, args.actions);
-  require_pointer(operation, "lambda", args.lambda);
-  require_pointer(operation, "q_next", args.q_next);
-  require_pointer(operation, "xi", args.xi);
-  require_pointer(operation, "action", args.action);
-  require_pointer(operation, "mask", args.mask);
-  require_pointer(operation, "grad_xi", args.grad_xi);
-  require_pointer(operation, "metrics", args.metrics);
-  const std::size_t packed = std::size_t(args.batch) * std::size_t(args.actions);
-  if (args.q_next_replica_stride != 0 && args.q_next_replica_stride < packed)
-    bad_argument(operation, "q_next_replica_stride must be 0 or at least batch * actions = " +
-                                std::to_string(packed) + " (got " +
-                                std::to_string(args.q_next_replica_stride) + ")");
-}
-
 void require_fused_width(const char* operation, const char* name, int width) {
   if (width <= 0 || width > kernels::kMaxFusedWidth)
     bad_argument(operation, std::string(name) + " must be in [1, " +
@@ -271,21 +242,14 @@ void CudaBackend::mlp_backward(const MlpLayout& layout, int replicas, int rows, 
 }
 
 void CudaBackend::soft_bellman_descent(const DescentArgs& args) {
-  constexpr const char* op = "soft_bellman_descent";
-  require_loss_shape(op, args.replicas, args.batch, args.actions);
-  require_pointer(op, "lambda", args.lambda);
-  require_pointer(op, "q", args.q);
-  require_pointer(op, "xi", args.xi);
-  require_pointer(op, "action", args.action);
-  require_pointer(op, "reward", args.reward);
-  require_pointer(op, "mask", args.mask);
-  require_pointer(op, "grad_q", args.grad_q);
-  require_pointer(op, "metrics", args.metrics);
+  args.validate();
+  require_replicas("soft_bellman_descent", args.replicas);
   kernels::soft_bellman_descent(args, stream_);
 }
 
 void CudaBackend::soft_bellman_ascent(const AscentArgs& args) {
-  require_ascent_args("soft_bellman_ascent", args);
+  args.validate();
+  require_replicas("soft_bellman_ascent", args.replicas);
   kernels::soft_bellman_ascent(args, stream_);
 }
 
@@ -293,7 +257,8 @@ void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, 
                                   std::size_t input_replica_stride, float* hidden, float* output,
                                   const AscentArgs& loss, float* grad_params) {
   constexpr const char* op = "ascent_gradient";
-  require_ascent_args(op, loss);
+  loss.validate();
+  require_replicas(op, loss.replicas);
   const kernels::MlpShape shape =
       mlp_pass_shape(op, layout, loss.replicas, loss.batch, params, input, hidden);
   require_pointer(op, "output", output);
@@ -306,70 +271,26 @@ void CudaBackend::ascent_gradient(const MlpLayout& layout, const float* params, 
 }
 
 void CudaBackend::cql_loss(const CqlArgs& args) {
-  constexpr const char* op = "cql_loss";
-  require_loss_shape(op, args.replicas, args.batch, args.actions);
-  require_pointer(op, "q", args.q);
-  require_pointer(op, "q_next", args.q_next);
-  require_pointer(op, "q_target_next", args.q_target_next);
-  require_pointer(op, "action", args.action);
-  require_pointer(op, "reward", args.reward);
-  require_pointer(op, "mask", args.mask);
-  require_pointer(op, "grad_q", args.grad_q);
-  require_pointer(op, "metrics", args.metrics);
+  args.validate();
+  require_replicas("cql_loss", args.replicas);
   kernels::cql_loss(args, stream_);
 }
 
 void CudaBackend::optidice_loss(const OptiDiceArgs& args) {
-  constexpr const char* op = "optidice_loss";
-  require_loss_shape(op, args.replicas, args.batch, args.actions);
-  require_pointer(op, "nu", args.nu);
-  require_pointer(op, "nu_init", args.nu_init);
-  require_pointer(op, "e", args.e);
-  require_pointer(op, "logits", args.logits);
-  require_pointer(op, "action", args.action);
-  require_pointer(op, "reward", args.reward);
-  require_pointer(op, "mask", args.mask);
-  require_pointer(op, "grad_nu", args.grad_nu);
-  require_pointer(op, "grad_nu_init", args.grad_nu_init);
-  require_pointer(op, "grad_e", args.grad_e);
-  require_pointer(op, "grad_logits", args.grad_logits);
-  require_pointer(op, "metrics", args.metrics);
+  args.validate();
+  require_replicas("optidice_loss", args.replicas);
   kernels::optidice_loss(args, stream_);
 }
 
 void CudaBackend::adam_step(const AdamArgs& args) {
-  constexpr const char* op = "adam_step";
-  require_replicas(op, args.replicas);
-  require_positive(op, "stride", static_cast<long long>(args.stride));
-  require_pointer(op, "params", args.params);
-  require_pointer(op, "grads", args.grads);
-  require_pointer(op, "m", args.m);
-  require_pointer(op, "v", args.v);
-  require_pointer(op, "step_size", args.step_size);
-  require_pointer(op, "step", args.step);
+  args.validate();
+  require_replicas("adam_step", args.replicas);
   kernels::adam_step(args, block_tickets(1), stream_);
 }
 
 void CudaBackend::sample_transitions(const DatasetView& data, const SampleArgs& args) {
-  constexpr const char* op = "sample_transitions";
-  require_replicas(op, args.replicas);
-  require_positive(op, "batch", args.batch);
-  require_positive(op, "streams", args.streams);
-  require_positive(op, "data.size", data.size);
-  if (data.size > std::int64_t(std::numeric_limits<std::uint32_t>::max()))
-    bad_argument(op, "data.size must be < 2^32 (got " + std::to_string(data.size) + ")");
-  require_positive(op, "data.obs_dim", data.obs_dim);
-  require_pointer(op, "data.obs", data.obs);
-  require_pointer(op, "data.next_obs", data.next_obs);
-  require_pointer(op, "data.action", data.action);
-  require_pointer(op, "data.reward", data.reward);
-  require_pointer(op, "data.mask", data.mask);
-  require_pointer(op, "seeds", args.seeds);
-  require_pointer(op, "iteration", args.iteration);
-  require_pointer(op, "obs_pair", args.obs_pair);
-  require_pointer(op, "action", args.action);
-  require_pointer(op, "reward", args.reward);
-  require_pointer(op, "mask", args.mask);
+  args.validate(data);
+  require_replicas("sample_transitions", args.replicas);
   kernels::sample_transitions(data, args, stream_);
 }
 

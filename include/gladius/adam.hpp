@@ -1,6 +1,9 @@
 // Adam hyper-parameters and the update of one parameter, shared by host and device.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
+
 #include "gladius/host_device.hpp"
 
 namespace gladius {
@@ -44,5 +47,39 @@ GLADIUS_HOST_DEVICE float scheduled_step_size(float c1, float c2, int inverse_ti
              ? static_cast<float>(c1 / (static_cast<double>(c2) + static_cast<double>(t)))
              : c1;
 }
+
+// Per-replica optimizer step: the step size lr_t = c1 when constant, c1 / (c2 + t) for the
+// theory's schedule (t: AdamArgs::schedule_clock + 1), and the two optional stabilisers of the
+// step (gladius/adam.hpp adam_update): elementwise gradient clipping and decoupled weight decay.
+struct StepSize {
+  float c1 = 3e-4f;
+  float c2 = 0.0f;
+  std::int32_t inverse_time = 0;
+  float grad_clip = 0.0f;     // > 0: each gradient value clamped to [-grad_clip, grad_clip]
+  float weight_decay = 0.0f;  // > 0: p <- (1 - lr_t weight_decay) p before the Adam step
+  std::int32_t pad_ = 0;
+};
+
+// One Adam step (Kingma & Ba, with bias correction) over R x stride floats. Reads the
+// network's step counter t0 = *step, uses t = t0 + 1 for the bias correction, and leaves
+// *step = t0 + 1. The step-size schedule runs on its own clock, the ascent-descent iteration
+// (paper Algorithm 1 indexes both tau_1,t and tau_2,t by the iteration t): lr = c1, or
+// c1 / (c2 + *schedule_clock + 1). Keeping xi's schedule on the iteration clock (not on its
+// xi_steps-times-faster step count) keeps xi faster than Q, which the saddle point needs.
+struct AdamArgs {
+  int replicas = 0;
+  std::size_t stride = 0;
+  float* params = nullptr;
+  const float* grads = nullptr;
+  float* m = nullptr;
+  float* v = nullptr;
+  const StepSize* step_size = nullptr;  // R
+  AdamConfig config;
+  std::int64_t* step = nullptr;                  // one counter
+  const std::int64_t* schedule_clock = nullptr;  // one counter: iterations completed
+
+  // Throws std::invalid_argument naming the operation, the field and what it must be.
+  void validate() const;
+};
 
 }  // namespace gladius

@@ -70,4 +70,26 @@ GLADIUS_HOST_DEVICE CqlRowResult<T> cql_row(const T* q_s, const T* q_next, const
   return {td + alpha * conservative, conservative, q_sa};
 }
 
+// Discrete-CQL loss-and-gradient (gladius/cql.hpp) for R x B transitions. Metrics: descent
+// adds the batch loss (TD + alpha * conservative), the batch mean of Q(s)[a] and 1 step;
+// ascent adds the conservative term alone and 1 step, so the logs show both.
+struct CqlArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  float gamma = 0.99f;
+  float alpha = 1.0f;
+  const float* q = nullptr;              // R x B x A: online Q(s)
+  const float* q_next = nullptr;         // R x B x A: online Q(s'), picks argmax
+  const float* q_target_next = nullptr;  // R x B x A: target Q(s'), values it
+  const std::int32_t* action = nullptr;  // R x B
+  const float* reward = nullptr;         // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_q = nullptr;               // R x B x A: w.r.t. Q(s), overwritten (already / B)
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
+
+  // Throws std::invalid_argument naming the operation, the field and what it must be.
+  void validate() const;
+};
+
 }  // namespace gladius

@@ -69,4 +69,30 @@ GLADIUS_HOST_DEVICE OptiDiceRowResult<T> optidice_row(T nu_s, T nu_next, T nu_in
           -w_phi * (logits[action] - lse), nu_s};
 }
 
+// OptiDICE loss-and-gradient (gladius/optidice.hpp) for R x B transitions and R x B initial
+// states. Metrics: descent adds the nu loss, the batch mean of nu(s) (in the mean-Q slot) and
+// 1 step; ascent adds the w-network regression loss and 1 step.
+struct OptiDiceArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  float gamma = 0.99f;
+  float alpha = 1.0f;
+  const float* nu = nullptr;             // R x 2B: nu(s) rows then nu(s') rows
+  const float* nu_init = nullptr;        // R x B: nu(s0)
+  const float* e = nullptr;              // R x B x A: the w network's e_phi(s)
+  const float* logits = nullptr;         // R x B x A: the policy network's logits(s)
+  const std::int32_t* action = nullptr;  // R x B
+  const float* reward = nullptr;         // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_nu = nullptr;              // R x 2B, overwritten (already / B)
+  float* grad_nu_init = nullptr;         // R x B, overwritten
+  float* grad_e = nullptr;               // R x B x A, overwritten
+  float* grad_logits = nullptr;          // R x B x A, overwritten
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
+
+  // Throws std::invalid_argument naming the operation, the field and what it must be.
+  void validate() const;
+};
+
 }  // namespace gladius

@@ -8,7 +8,11 @@
 // finite Q and any lambda > 0 (tested for |Q| <= 1e4 and lambda in [1e-3, 1e2]).
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
+
 #include "gladius/host_device.hpp"
+#include "gladius/loss_metrics.hpp"
 
 namespace gladius {
 
@@ -135,5 +139,44 @@ GLADIUS_HOST_DEVICE T ascent_row(const T* q_next, const T* xi_s, int n, int acti
 
 // The most actions any kernel supports (rows are held in registers).
 inline constexpr int kMaxActions = 64;
+
+// Descent loss-and-gradient (docs/DESIGN.md section 1) for R x B transitions.
+struct DescentArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  float gamma = 0.99f;
+  const float* lambda = nullptr;         // R
+  const DescentShape* shape = nullptr;   // R; null: the paper's loss for every replica
+  const float* q = nullptr;              // R x 2B x A: Q(s) rows then Q(s') rows
+  const float* xi = nullptr;             // R x B x A: xi(s)
+  const std::int32_t* action = nullptr;  // R x B
+  const float* reward = nullptr;         // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_q = nullptr;               // R x 2B x A, overwritten (already divided by B)
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
+
+  // Throws std::invalid_argument naming the operation, the field and what it must be.
+  void validate() const;
+};
+
+// Ascent (xi-regression) loss-and-gradient: D = mean (m V(s') - xi(s)[a])^2.
+struct AscentArgs {
+  int replicas = 0;
+  int batch = 0;
+  int actions = 0;
+  const float* lambda = nullptr;         // R
+  const float* q_next = nullptr;         // R blocks of B x A: Q(s')
+  const float* xi = nullptr;             // R x B x A: xi(s)
+  const std::int32_t* action = nullptr;  // R x B
+  const float* mask = nullptr;           // R x B
+  float* grad_xi = nullptr;              // R x B x A, overwritten (already divided by B)
+  float* metrics = nullptr;              // R x kNumMetrics, accumulated
+  // Floats from one replica's q_next block to the next; 0 means B x A (packed).
+  std::size_t q_next_replica_stride = 0;
+
+  // Throws std::invalid_argument naming the operation, the field and what it must be.
+  void validate() const;
+};
 
 }  // namespace gladius
