@@ -459,6 +459,7 @@ void run_train(const TrainOptions& o) {
                            {"num_actions", data.num_actions},
                            {"backend", backend->name()},
                            {"config", settings.config}};
+  if (!settings.settings.empty()) record["algo_settings"] = settings.settings;
   if (const auto* cql = std::get_if<CqlConfig>(&config)) {
     record["cql"] = {{"alpha", cql->alpha},
                      {"target_update_every", cql->target_update_every},

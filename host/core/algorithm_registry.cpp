@@ -21,6 +21,11 @@ struct AlgoEntry {
   std::string_view name;
   std::string_view title;
   std::string_view divergence_hint;
+  // Which per-replica values the algorithm reads beyond seed and lr_q (a sweep expands only
+  // those, so no two runs train the same thing): lr_xi, and lambda in training (not only in
+  // softmax evaluation).
+  bool reads_lr_xi;
+  bool trains_with_lambda;
   // The paper's (or the baseline's) settings for a paper environment.
   AlgoConfig (*paper_defaults)(const std::string& env_id);
   AlgoConfig library_defaults;
@@ -39,6 +44,7 @@ const nlohmann::json& required_settings(const nlohmann::json* settings, std::str
 
 const std::array<AlgoEntry, 3> kAlgorithms = {{
     {Algo::kOffGladius, "off-gladius", "Off-GLADIUS", "lower --lr-q / --lr-xi or raise --lambda",
+     true, true,
      [](const std::string& env) -> AlgoConfig { return OffGladiusConfig::paper_defaults(env); },
      OffGladiusConfig{},
      [](Backend& backend, const Dataset& data, const AlgoConfig& c) -> std::unique_ptr<Trainer> {
@@ -50,7 +56,7 @@ const std::array<AlgoEntry, 3> kAlgorithms = {{
      [](const nlohmann::json& config, const nlohmann::json*) -> AlgoConfig {
        return config_from_json(config);
      }},
-    {Algo::kCql, "cql", "CQL", "lower --lr-q or --cql-alpha",
+    {Algo::kCql, "cql", "CQL", "lower --lr-q or --cql-alpha", false, false,
      [](const std::string& env) -> AlgoConfig { return CqlConfig::paper_defaults(env); },
      CqlConfig{},
      [](Backend& backend, const Dataset& data, const AlgoConfig& c) -> std::unique_ptr<Trainer> {
@@ -71,7 +77,7 @@ const std::array<AlgoEntry, 3> kAlgorithms = {{
                                                           std::numeric_limits<std::int64_t>::max());
        return c;
      }},
-    {Algo::kOptiDice, "optidice", "OptiDICE", "lower --lr-q / --lr-xi",
+    {Algo::kOptiDice, "optidice", "OptiDICE", "lower --lr-q / --lr-xi", true, false,
      [](const std::string& env) -> AlgoConfig { return OptiDiceConfig::paper_defaults(env); },
      OptiDiceConfig{},
      [](Backend& backend, const Dataset& data, const AlgoConfig& c) -> std::unique_ptr<Trainer> {
@@ -149,6 +155,14 @@ std::string_view algo_title(Algo algo) {
 
 std::string_view divergence_hint(Algo algo) {
   return entry(algo).divergence_hint;
+}
+
+bool reads_lr_xi(Algo algo) {
+  return entry(algo).reads_lr_xi;
+}
+
+bool trains_with_lambda(Algo algo) {
+  return entry(algo).trains_with_lambda;
 }
 
 std::string algo_choices() {

@@ -229,7 +229,8 @@ std::vector<SweepRun> expand_sweep(const SweepGrid& grid) {
     for (const Algo algo : grid.algos) {
       const AlgoConfig defaults = default_algo_config(algo, env);
       const ReplicaConfig base = common_config(defaults).replicas.front();
-      const bool cql = algo == Algo::kCql, gladius = algo == Algo::kOffGladius;
+      const bool cql = algo == Algo::kCql;
+      const bool lr_xi_read = reads_lr_xi(algo), lambda_read = trains_with_lambda(algo);
       std::vector<std::optional<float>> alphas = {std::nullopt};
       if (cql) {
         alphas.clear();
@@ -240,9 +241,10 @@ std::vector<SweepRun> expand_sweep(const SweepGrid& grid) {
         return list.empty() ? std::vector<float>{fallback} : list;
       };
       const auto lr_q = or_default(grid.lr_q, base.lr_q);
-      const auto lr_xi = cql ? std::vector<float>{base.lr_xi} : or_default(grid.lr_xi, base.lr_xi);
+      const auto lr_xi =
+          lr_xi_read ? or_default(grid.lr_xi, base.lr_xi) : std::vector<float>{base.lr_xi};
       const auto lambda =
-          gladius ? or_default(grid.lambda, base.lambda) : std::vector<float>{base.lambda};
+          lambda_read ? or_default(grid.lambda, base.lambda) : std::vector<float>{base.lambda};
       for (const auto& alpha : alphas)
         for (float q : lr_q)
           for (float x : lr_xi)
@@ -255,8 +257,8 @@ std::vector<SweepRun> expand_sweep(const SweepGrid& grid) {
                 r.lr_q = q;
                 r.lr_xi = x;
                 r.lambda = l;
-                if (!cql) r.lr_xi_used = x;
-                if (gladius) r.lambda_used = l;
+                if (lr_xi_read) r.lr_xi_used = x;
+                if (lambda_read) r.lambda_used = l;
                 r.cql_alpha = alpha;
                 r.seed = seed;
                 r.name = grid.datasets[d].label + "/" + std::string(algo_name(algo)) + "/";

@@ -59,6 +59,10 @@ Algo parse_algo(std::string_view name);
 std::string algo_choices();
 // What to change when a run of `algo` diverges (its flags), for the CLI's error.
 std::string_view divergence_hint(Algo algo);
+// Whether the algorithm reads a replica's lr_xi (a second network's rate), and its lambda in
+// training rather than only as the softmax evaluation temperature: what a sweep expands.
+bool reads_lr_xi(Algo algo);
+bool trains_with_lambda(Algo algo);
 
 // True for the environments with published defaults: CartPole-v1, Acrobot-v1, LunarLander-v3.
 bool is_paper_env(const std::string& env_id);
