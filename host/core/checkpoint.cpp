@@ -125,17 +125,23 @@ std::size_t checked_add(std::size_t a, std::size_t b, const std::filesystem::pat
   return out;
 }
 
+// What a section holds, for its check and its message.
+enum class Section { kWeights, kSecondMoment, kMetricSums };
+
 // The floats of one section, checked: finite, and for an Adam second moment non-negative
 // (v is a running mean of squared gradients); anything else would train or evaluate to NaN.
-void read_section(const char*& p, std::size_t count, const std::string& what, bool second_moment,
+void read_section(const char*& p, std::size_t count, const std::string& what, Section kind,
                   const std::filesystem::path& file, float* values) {
   std::memcpy(values, p, count * sizeof(float));
   p += count * sizeof(float);
+  const bool second_moment = kind == Section::kSecondMoment;
   for (std::size_t i = 0; i < count; ++i) {
     if (!std::isfinite(values[i]) || (second_moment && values[i] < 0)) {
-      fail(file, what + " value " + std::to_string(i) + " is " + std::to_string(values[i]) +
-                     (second_moment ? "; an Adam second moment must be finite and non-negative"
-                                    : "; weights must be finite (did the run diverge?)"));
+      fail(file,
+           what + " value " + std::to_string(i) + " is " + std::to_string(values[i]) +
+               (second_moment ? "; an Adam second moment must be finite and non-negative"
+                : kind == Section::kWeights ? "; weights must be finite (did the run diverge?)"
+                                            : "; metric sums must be finite"));
     }
   }
 }
@@ -347,19 +353,22 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
     for (StoredNetwork& n : networks) {
       const std::string name = replica + n.state.name;
       const std::size_t o = r * n.stride;
-      read_section(p, n.stride, name + " params", false, file, n.state.params.data() + o);
+      read_section(p, n.stride, name + " params", Section::kWeights, file,
+                   n.state.params.data() + o);
       if (!n.stored_moments) continue;
       if (n.state.optimized) {
-        read_section(p, n.stride, name + " Adam m", false, file, n.state.adam_m.data() + o);
-        read_section(p, n.stride, name + " Adam v", true, file, n.state.adam_v.data() + o);
+        read_section(p, n.stride, name + " Adam m", Section::kWeights, file,
+                     n.state.adam_m.data() + o);
+        read_section(p, n.stride, name + " Adam v", Section::kSecondMoment, file,
+                     n.state.adam_v.data() + o);
       } else {  // version 1's zero moments of a network Adam does not train
         std::vector<float> unused(n.stride);
-        read_section(p, n.stride, name + " Adam m", false, file, unused.data());
-        read_section(p, n.stride, name + " Adam v", true, file, unused.data());
+        read_section(p, n.stride, name + " Adam m", Section::kWeights, file, unused.data());
+        read_section(p, n.stride, name + " Adam v", Section::kSecondMoment, file, unused.data());
       }
     }
     if (metric_slots > 0) {
-      read_section(p, metric_slots, replica + "metric sums", false, file,
+      read_section(p, metric_slots, replica + "metric sums", Section::kMetricSums, file,
                    c.state.metric_sums.data() + r * kNumMetrics);
     }
   }

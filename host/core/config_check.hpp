@@ -1,4 +1,5 @@
-// The one way a config's validate() refuses a value: the field, the value and what is expected.
+// The one way a config's validate() refuses a value: check(ok, field, value, expected) names the
+// field, its value and what is expected.
 #pragma once
 
 #include <cmath>
@@ -6,17 +7,17 @@
 #include <stdexcept>
 #include <string>
 
-namespace gladius {
+namespace gladius::config_checks {
 
 template <class T>
-std::string config_value_text(T value) {
+std::string str(T value) {
   std::ostringstream out;
   out << value;
   return out.str();
 }
 
-inline void check_config(bool ok, const std::string& field, const std::string& value,
-                         const std::string& expected) {
+inline void check(bool ok, const std::string& field, const std::string& value,
+                  const std::string& expected) {
   if (!ok) {
     throw std::invalid_argument(field + " = " + value + " is invalid: expected " + expected);
   }
@@ -26,4 +27,4 @@ inline bool positive_finite(float x) {
   return std::isfinite(x) && x > 0;
 }
 
-}  // namespace gladius
+}  // namespace gladius::config_checks

@@ -76,7 +76,7 @@ struct CqlTrainer::Buffers {
 };
 
 CqlTrainer::CqlTrainer(Backend& backend, const Dataset& data, CqlConfig config)
-    : Trainer(backend, static_cast<int>(config.common.replicas.size()), "cql", kNumCounters),
+    : Trainer(backend, Algo::kCql, static_cast<int>(config.common.replicas.size()), kNumCounters),
       config_(std::move(config)),
       num_actions_(data.num_actions),
       q_(backend, "q", MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions}, replicas(),

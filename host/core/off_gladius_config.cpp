@@ -1,7 +1,6 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -14,12 +13,8 @@
 namespace gladius {
 namespace {
 
-// The config checks read as sentences: check(ok, field, value, expected).
-template <class T>
-std::string str(T value) {
-  return config_value_text(value);
-}
-constexpr auto check = check_config;
+using config_checks::check;
+using config_checks::str;
 
 }  // namespace
 

@@ -38,7 +38,7 @@ struct OffGladiusTrainer::Buffers {
 };
 
 OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffGladiusConfig config)
-    : Trainer(backend, static_cast<int>(config.replicas.size()), "off-gladius", kNumCounters),
+    : Trainer(backend, Algo::kOffGladius, static_cast<int>(config.replicas.size()), kNumCounters),
       config_(std::move(config)),
       num_actions_(data.num_actions),
       q_(backend, "q", MlpSpec{data.obs_dim, config_.hidden, data.num_actions}, replicas(), kQStep),

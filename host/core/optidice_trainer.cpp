@@ -74,7 +74,8 @@ struct OptiDiceTrainer::Buffers {
 };
 
 OptiDiceTrainer::OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDiceConfig config)
-    : Trainer(backend, static_cast<int>(config.common.replicas.size()), "optidice", kNumCounters),
+    : Trainer(backend, Algo::kOptiDice, static_cast<int>(config.common.replicas.size()),
+              kNumCounters),
       config_(std::move(config)),
       num_actions_(data.num_actions),
       policy_(backend, "policy", MlpSpec{data.obs_dim, config_.common.hidden, data.num_actions},

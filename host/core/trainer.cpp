@@ -10,9 +10,11 @@
 
 namespace gladius {
 
-Trainer::Trainer(Backend& backend, int replicas, const std::string& algorithm_name,
-                 int num_counters)
-    : backend_(backend), replicas_(replicas), graph_key_(unique_graph_key(algorithm_name)) {
+Trainer::Trainer(Backend& backend, Algo algo, int replicas, int num_counters)
+    : backend_(backend),
+      algo_(algo),
+      replicas_(replicas),
+      graph_key_(unique_graph_key(std::string(algo_name(algo)))) {
   counters_ = backend_.allocate_array<std::int64_t>(static_cast<std::size_t>(num_counters));
   metrics_ = backend_.allocate_array<float>(static_cast<std::size_t>(replicas) * kNumMetrics);
 }

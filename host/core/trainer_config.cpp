@@ -9,11 +9,9 @@
 namespace gladius {
 namespace {
 
-template <class T>
-std::string str(T value) {
-  return config_value_text(value);
-}
-constexpr auto check = check_config;
+using config_checks::check;
+using config_checks::positive_finite;
+using config_checks::str;
 
 }  // namespace
 

@@ -20,7 +20,6 @@ class CqlTrainer final : public Trainer {
   CqlTrainer(Backend& backend, const Dataset& data, CqlConfig config);
   ~CqlTrainer() override;
 
-  Algo algo() const override { return Algo::kCql; }
   AlgoConfig algo_config() const override { return config_; }
   const TrainerConfig& common_config() const override { return config_.common; }
   const CqlConfig& config() const { return config_; }

@@ -22,7 +22,6 @@ class OffGladiusTrainer final : public Trainer {
   OffGladiusTrainer(Backend& backend, const Dataset& data, OffGladiusConfig config);
   ~OffGladiusTrainer() override;
 
-  Algo algo() const override { return Algo::kOffGladius; }
   AlgoConfig algo_config() const override { return config_; }
   const TrainerConfig& common_config() const override { return config_; }
   const OffGladiusConfig& config() const { return config_; }

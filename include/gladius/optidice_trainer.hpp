@@ -25,7 +25,6 @@ class OptiDiceTrainer final : public Trainer {
   OptiDiceTrainer(Backend& backend, const Dataset& data, OptiDiceConfig config);
   ~OptiDiceTrainer() override;
 
-  Algo algo() const override { return Algo::kOptiDice; }
   AlgoConfig algo_config() const override { return config_; }
   const TrainerConfig& common_config() const override { return config_.common; }
   const OptiDiceConfig& config() const { return config_; }

@@ -81,7 +81,7 @@ class Trainer {
   Trainer(const Trainer&) = delete;
   Trainer& operator=(const Trainer&) = delete;
 
-  virtual Algo algo() const = 0;
+  Algo algo() const { return algo_; }
   // The run's settings, as make_trainer takes them.
   virtual AlgoConfig algo_config() const = 0;
   virtual const TrainerConfig& common_config() const = 0;
@@ -122,7 +122,7 @@ class Trainer {
 
  protected:
   // `num_counters` device counters: [0] is the iteration, the rest the networks' Adam steps.
-  Trainer(Backend& backend, int replicas, const std::string& algorithm_name, int num_counters);
+  Trainer(Backend& backend, Algo algo, int replicas, int num_counters);
   // One iteration, in backend operations only (it is captured as a graph on CUDA).
   virtual void iteration_body() = 0;
   // Runs the body `n` times through Backend::repeat and advances the iteration.
@@ -136,6 +136,7 @@ class Trainer {
   Backend& backend_;
 
  private:
+  Algo algo_;
   int replicas_ = 0;
   std::int64_t iteration_ = 0;
   std::string graph_key_;

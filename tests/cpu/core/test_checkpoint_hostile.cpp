@@ -200,6 +200,29 @@ TEST_F(CheckpointHostile, NonFiniteWeightsAndNegativeSecondMomentsAreRefused) {
               AllOf(HasSubstr("replica 0 q Adam v value 0 is -1"), HasSubstr("non-negative")));
 }
 
+TEST_F(CheckpointHostile, NonFiniteMetricSumsAndAnUnlistedNetworkAreRefused) {
+  const std::size_t q_stride = parts_.header["q_stride"].get<std::size_t>();
+  const std::size_t xi_stride = parts_.header["xi_stride"].get<std::size_t>();
+  Parts p = parts_;
+  const float nan = std::nanf("");
+  std::memcpy(p.floats.data() + (3 * q_stride + 3 * xi_stride + 2) * sizeof(float), &nan,
+              sizeof(nan));
+  EXPECT_THAT(error_of(put_together(p.header.dump(), p.floats)),
+              AllOf(HasSubstr("replica 0 metric sums value 2 is nan"), HasSubstr("finite")));
+  EXPECT_THAT(header_error([](json& h) {
+                h["networks"] = {"q", "q"};
+              }),
+              HasSubstr("lists 'q' twice"));
+  EXPECT_THAT(header_error([](json& h) {
+                h["networks"] = {"q", "nu"};
+              }),
+              HasSubstr("nu_spec is missing"));
+  EXPECT_THAT(header_error([](json& h) { h["networks"] = {"Q/../x"}; }),
+              HasSubstr("not a network name"));
+  EXPECT_THAT(header_error([](json& h) { h["metric_slots"] = 3; }),
+              HasSubstr("metric_slots is 3, outside"));
+}
+
 TEST_F(CheckpointHostile, DamagedFramingIsRefused) {
   const std::string bytes = read_bytes(valid_);
   // A header length past the end of the file.
