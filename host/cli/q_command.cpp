@@ -9,8 +9,8 @@
 
 #include "gladius/backend.hpp"
 #include "gladius/checkpoint.hpp"
-#include "gladius/off_gladius_trainer.hpp"
 #include "gladius/soft_bellman.hpp"
+#include "gladius/trainer.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/csv_matrix.hpp"
 #include "host/cli/number_options.hpp"

@@ -77,7 +77,8 @@ std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer, const E
   std::vector<SweepResult> results(R);
   std::vector<std::int64_t> stops = {config.log_every};
   if (eval.enabled) stops.push_back(eval.every);
-  run_training_loop(trainer, config.iterations, stops, [&](const TrainingMetrics& m, std::int64_t) {
+  run_training_loop(trainer, config.iterations, stops, [&](std::int64_t) {
+    const TrainingMetrics m = trainer.read_metrics();
     std::vector<EvaluationSummary> returns;
     if (eval.enabled && (m.iteration % eval.every == 0 || m.iteration == config.iterations)) {
       returns =

@@ -388,35 +388,33 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
   // Chunks end on log and evaluation iterations alike, so evaluations land exactly there.
   std::vector<std::int64_t> stops = {config.log_every};
   if (evaluate) stops.push_back(o.eval_every);
-  run_training_loop(
-      trainer, config.iterations, stops, [&](const TrainingMetrics& m, std::int64_t chunk) {
-        const auto now = std::chrono::steady_clock::now();
-        const double seconds = std::chrono::duration<double>(now - last).count();
-        const double elapsed = std::chrono::duration<double>(now - start).count();
-        const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
-        EvalRow eval(config.replicas.size());
-        if (evaluate && m.iteration % o.eval_every == 0)
-          eval = evaluate_replicas(o, backend, trainer);
-        const std::optional<ProbeDiagnostics> probe = trainer.probe(probe_obs, kProbeRows);
-        // it/s counts training, not evaluation or the probe.
-        last = std::chrono::steady_clock::now();
-        log.write(m, config, it_per_s, elapsed, eval, probe);
-        std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
-                  << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
-        if (eval[0]) {
-          std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
-                    << o.eval_policy << ", " << o.eval_episodes << " episodes)";
-        }
-        std::cout << "\n";
-        for (std::size_t r = 0; r < m.descent_loss.size(); ++r) {
-          if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
-            throw std::runtime_error("training diverged at iteration " +
-                                     std::to_string(m.iteration) + " in replica " +
-                                     std::to_string(r) + " (non-finite loss); " +
-                                     std::string(divergence_hint(trainer.algo())));
-          }
-        }
-      });
+  run_training_loop(trainer, config.iterations, stops, [&](std::int64_t chunk) {
+    const TrainingMetrics m = trainer.read_metrics();  // waits for the device
+    const auto now = std::chrono::steady_clock::now();
+    const double seconds = std::chrono::duration<double>(now - last).count();
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
+    EvalRow eval(config.replicas.size());
+    if (evaluate && m.iteration % o.eval_every == 0) eval = evaluate_replicas(o, backend, trainer);
+    const std::optional<ProbeDiagnostics> probe = trainer.probe(probe_obs, kProbeRows);
+    // it/s counts training, not evaluation or the probe.
+    last = std::chrono::steady_clock::now();
+    log.write(m, config, it_per_s, elapsed, eval, probe);
+    std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
+              << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
+    if (eval[0]) {
+      std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
+                << o.eval_policy << ", " << o.eval_episodes << " episodes)";
+    }
+    std::cout << "\n";
+    for (std::size_t r = 0; r < m.descent_loss.size(); ++r) {
+      if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
+        throw std::runtime_error("training diverged at iteration " + std::to_string(m.iteration) +
+                                 " in replica " + std::to_string(r) + " (non-finite loss); " +
+                                 std::string(divergence_hint(trainer.algo())));
+      }
+    }
+  });
   const fs::path file = out / ("checkpoint-" + std::to_string(trainer.iteration()) + ".gckpt");
   save_checkpoint(file, make_checkpoint(trainer));
   std::cout << "wrote " << file.string() << "\n";

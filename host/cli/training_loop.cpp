@@ -7,7 +7,7 @@ namespace gladius::cli {
 
 void run_training_loop(Trainer& trainer, std::int64_t until,
                        const std::vector<std::int64_t>& stop_every,
-                       const std::function<void(const TrainingMetrics&, std::int64_t)>& at_stop) {
+                       const std::function<void(std::int64_t chunk)>& at_stop) {
   for (std::int64_t every : stop_every) {
     if (every < 1) throw std::invalid_argument("a training loop period must be at least 1");
   }
@@ -18,7 +18,7 @@ void run_training_loop(Trainer& trainer, std::int64_t until,
     }
     const std::int64_t chunk = stop - trainer.iteration();
     trainer.train(chunk);
-    at_stop(trainer.read_metrics(), chunk);
+    at_stop(chunk);
   }
 }
 
