@@ -3,9 +3,12 @@
 // refused, and the Off-GLADIUS trainer agrees with the CPU backend.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <memory>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "gladius/backend.hpp"
@@ -249,6 +252,39 @@ TEST_F(CudaBackendTest, BadShapesAreRefused) {
   EXPECT_THROW(cuda_->sample_transitions(view, s), std::invalid_argument);  // empty dataset
   EXPECT_THROW(cuda_->increment(nullptr), std::invalid_argument);
   cuda_->synchronize();  // nothing bad was enqueued
+}
+
+// Both backends refuse through the argument structs' validate() (docs/DESIGN.md section 2.2):
+// the same message for the same bad argument.
+TEST_F(CudaBackendTest, RefusesWithTheCpuBackendsMessages) {
+  auto cpu = make_cpu_backend();
+  auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  DescentArgs d;
+  d.replicas = 1;
+  d.batch = 16;
+  d.actions = 4;  // every pointer null: the first checked is named
+  const std::string descent = message([&] { cuda_->soft_bellman_descent(d); });
+  EXPECT_EQ(descent, "soft_bellman_descent: lambda must not be null");
+  EXPECT_EQ(descent, message([&] { cpu->soft_bellman_descent(d); }));
+  CqlArgs c;
+  c.replicas = 1;
+  c.batch = 0;
+  c.actions = 2;
+  EXPECT_EQ(message([&] { cuda_->cql_loss(c); }), message([&] { cpu->cql_loss(c); }));
+  DatasetView view;
+  SampleArgs s;
+  s.replicas = 1;
+  s.batch = 4;
+  EXPECT_EQ(message([&] { cuda_->sample_transitions(view, s); }),
+            message([&] { cpu->sample_transitions(view, s); }));
+  cuda_->synchronize();
 }
 
 }  // namespace
