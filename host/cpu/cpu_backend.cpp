@@ -125,7 +125,7 @@ class CpuBackend final : public Backend {
                        std::size_t input_replica_stride, float* hidden, float* output,
                        const AscentArgs& a, float* grad_params) override {
     require_ascent_gradient_buffers(layout, output, a);
-    require_ascent(a);
+    a.validate();
     require(params && input && output && grad_params && (hidden || layout.hidden_total() == 0),
             "ascent_gradient got a null array");
     const int replicas = a.replicas, rows = a.batch;
@@ -168,8 +168,7 @@ class CpuBackend final : public Backend {
   }
 
   void soft_bellman_descent(const DescentArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "soft_bellman_descent needs replicas, batch > 0 and 1 <= actions <= 64");
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t width = static_cast<std::size_t>(a.actions);
     for_replicas(a.replicas, [&](int r) {
@@ -189,7 +188,7 @@ class CpuBackend final : public Backend {
   }
 
   void soft_bellman_ascent(const AscentArgs& a) override {
-    require_ascent(a);
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t width = static_cast<std::size_t>(a.actions);
     const std::size_t q_next_stride =
@@ -205,11 +204,7 @@ class CpuBackend final : public Backend {
   }
 
   void cql_loss(const CqlArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "cql_loss needs replicas, batch > 0 and 1 <= actions <= 64");
-    require(a.q && a.q_next && a.q_target_next && a.action && a.reward && a.mask && a.grad_q &&
-                a.metrics,
-            "cql_loss got a null array");
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t block = rows * static_cast<std::size_t>(a.actions);
     for_replicas(a.replicas, [&](int r) {
@@ -227,11 +222,7 @@ class CpuBackend final : public Backend {
   }
 
   void optidice_loss(const OptiDiceArgs& a) override {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "optidice_loss needs replicas, batch > 0 and 1 <= actions <= 64");
-    require(a.nu && a.nu_init && a.e && a.logits && a.action && a.reward && a.mask && a.grad_nu &&
-                a.grad_nu_init && a.grad_e && a.grad_logits && a.metrics,
-            "optidice_loss got a null array");
+    a.validate();
     const std::size_t rows = static_cast<std::size_t>(a.batch);
     const std::size_t block = rows * static_cast<std::size_t>(a.actions);
     for_replicas(a.replicas, [&](int r) {
@@ -250,9 +241,7 @@ class CpuBackend final : public Backend {
   }
 
   void adam_step(const AdamArgs& a) override {
-    require(a.replicas > 0 && a.params && a.grads && a.m && a.v && a.step_size && a.step &&
-                a.schedule_clock,
-            "adam_step got an empty or null argument");
+    a.validate();
     const long long t = *a.step + 1;
     const long long clock = *a.schedule_clock + 1;
     const float bias1 = adam_bias_correction(a.config.beta1, t);
@@ -284,24 +273,22 @@ class CpuBackend final : public Backend {
   }
 
   void sample_transitions(const DatasetView& d, const SampleArgs& a) override {
-    require(d.size > 0 && d.size <= 0xffffffffLL, "sample_transitions needs 0 < size < 2^32");
-    require(a.replicas > 0 && a.batch > 0 && a.streams > 0 && a.seeds && a.iteration &&
-                a.obs_pair && a.action && a.reward && a.mask,
-            "sample_transitions got an empty or null argument");
+    a.validate(d);
     const std::size_t dim = static_cast<std::size_t>(d.obs_dim);
     const std::size_t batch = static_cast<std::size_t>(a.batch);
+    const SampleLayout layout = a.layout(d.obs_dim);
+    const std::int64_t iteration = *a.iteration;
     const std::size_t streams = static_cast<std::size_t>(a.streams);
     const std::size_t replicas = static_cast<std::size_t>(a.replicas);
-    const std::int64_t iteration = *a.iteration;
     sample_rows_.resize(replicas * streams * batch);
     pool_.run(static_cast<int>(replicas * streams), [&](int task, int /*thread*/) {
-      const std::size_t r = static_cast<std::size_t>(task) / streams;
-      const std::size_t j = static_cast<std::size_t>(task) % streams;
-      float* pair = a.obs_pair + r * 2 * streams * batch * dim;
-      float* s = pair + j * batch * dim;
-      float* s_next = pair + (streams + (j + 1) % streams) * batch * dim;
-      const std::size_t meta = (j * replicas + r) * batch;
-      const auto stream = static_cast<std::uint32_t>(a.stream + j);
+      const int r = task / a.streams;
+      const int j = task % a.streams;
+      float* pair = a.obs_pair + static_cast<std::size_t>(r) * layout.replica_floats();
+      float* s = pair + layout.obs_row(j) * dim;
+      float* s_next = pair + layout.next_obs_row(j) * dim;
+      const std::size_t meta = layout.meta_offset(j, r, a.replicas);
+      const auto stream = static_cast<std::uint32_t>(a.stream + static_cast<std::uint32_t>(j));
       // The indices first, then the gather with the rows a few draws ahead already requested:
       // the dataset is far larger than the caches, so each row is a cache miss, and prefetching
       // lets the misses overlap instead of queueing one behind another.
@@ -344,14 +331,6 @@ class CpuBackend final : public Backend {
   template <class F>
   void for_replicas(int replicas, const F& f) {
     pool_.run(replicas, [&](int r, int /*thread*/) { f(r); });
-  }
-
-  static void require_ascent(const AscentArgs& a) {
-    require(a.replicas > 0 && a.batch > 0 && a.actions > 0 && a.actions <= kMaxActions,
-            "soft_bellman_ascent needs replicas, batch > 0 and 1 <= actions <= 64");
-    const std::size_t block = static_cast<std::size_t>(a.batch) * a.actions;
-    require(a.q_next_replica_stride == 0 || a.q_next_replica_stride >= block,
-            "soft_bellman_ascent needs q_next_replica_stride = 0 or >= batch * actions");
   }
 
   // Packs every replica's weights for the next pass (one task per replica).
