@@ -6,6 +6,7 @@
 
 #include "gladius/version.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/stop_signal.hpp"
 #include "host/data/hdf5_exit.hpp"
 
 int main(int argc, char** argv) {
@@ -35,6 +36,11 @@ int main(int argc, char** argv) {
     // One line, like every other error of the driver.
     std::cerr << "gladius: error: " << e.what() << " (see 'gladius --help')\n";
     return e.get_exit_code() != 0 ? e.get_exit_code() : 2;
+  } catch (const gladius::cli::StoppedBySignal& e) {
+    // Not an error: the run stopped as asked, with a checkpoint to resume from.
+    std::cout.flush();
+    std::cerr << "gladius: " << e.what() << "\n";
+    return e.exit_code();
   } catch (const std::bad_alloc&) {
     // The readers turn their own allocation failures into messages naming the file; this is
     // what is left: a run whose settings need more memory than the machine has.
@@ -43,6 +49,13 @@ int main(int argc, char** argv) {
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "gladius: error: " << e.what() << "\n";
+    return 1;
+  }
+  // Tables written to stdout (`gladius q`, `gladius eval`) are output too: a full disk or a
+  // closed pipe behind them is an error, not a success with a cut table.
+  std::cout.flush();
+  if (!std::cout) {
+    std::cerr << "gladius: error: writing to standard output failed (is the disk full?)\n";
     return 1;
   }
   return 0;

@@ -18,6 +18,11 @@ set(gladius_cli_sources
   cli/child_process.cpp
   cli/progress_printer.cpp
   cli/curve_plotting.cpp
+  cli/run_folder.cpp
+  cli/stop_signal.cpp
+  cli/checkpoint_schedule.cpp
+  cli/metrics_resume.cpp
+  cli/divergence_check.cpp
 )
 
 # The plot script of `gladius reproduce`, kept as a Python file and compiled into the driver as

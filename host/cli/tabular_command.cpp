@@ -9,6 +9,7 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 #include "gladius/dataset.hpp"
@@ -25,7 +26,25 @@ struct TabularOptions {
   int states = 6, actions = 3, episodes = 800, horizon = 8;
   double gamma = 0.8, lambda = 1.0;
   std::uint64_t seed = 2024;
+  bool force = false;
 };
+
+// The files `gladius tabular` writes into its folder.
+constexpr const char* kTabularOutputs[] = {"data/main_data.hdf5", "data/metadata.json",
+                                           "states.csv", "q_star.csv", "train.toml"};
+
+// A dataset is someone's data: an earlier one is replaced only on --force (DESIGN.md section 13).
+void check_tabular_out(const std::filesystem::path& out, bool force) {
+  if (force) return;
+  for (const char* name : kTabularOutputs) {
+    std::error_code ec;
+    if (std::filesystem::exists(out / name, ec)) {
+      throw std::runtime_error("--out " + out.string() + " already holds a dataset (" +
+                               (out / name).string() +
+                               "); choose another folder or pass --force to replace it");
+    }
+  }
+}
 
 void run_tabular(const TabularOptions& o) {
   if (o.states < 2 || o.actions < 2 || o.episodes < 1 || o.horizon < 1) {
@@ -36,6 +55,7 @@ void run_tabular(const TabularOptions& o) {
     throw std::invalid_argument("--gamma must be in [0, 1) and --lambda positive");
   }
   const std::filesystem::path out = o.out;
+  check_tabular_out(out, o.force);
   const TabularMdp mdp = TabularMdp::random(o.states, o.actions, o.seed, 0.1, 0.0);
   const auto episodes = sample_tabular_episodes(mdp, o.episodes, o.horizon, o.seed + 1);
   const Dataset data = flatten_episodes(episodes, o.states, o.actions);
@@ -89,6 +109,7 @@ void register_tabular_command(CLI::App& app) {
   add_number_option(cmd, "--gamma", o->gamma, "Discount factor of Q*");
   add_number_option(cmd, "--lambda", o->lambda, "Temperature of Q*");
   add_number_option(cmd, "--seed", o->seed, "Seed of the MDP and its episodes");
+  cmd->add_flag("--force", o->force, "Replace a dataset already in --out");
   cmd->callback([o] { run_tabular(*o); });
 }
 

@@ -16,8 +16,15 @@
 // the w network's; descent_loss logs the nu loss, ascent_loss the w-network loss, mean_q the
 // mean nu(s); the checkpoint's "Q" network is the policy, so greedy evaluation takes the argmax
 // of its logits and softmax evaluation (lambda 1) samples the policy itself.
+//
+// The run's life (DESIGN.md section 13): DIR is locked while the run holds it; checkpoints are
+// written every --checkpoint-every iterations and --checkpoint-minutes of wall time, the last
+// --keep-checkpoints kept; SIGINT or SIGTERM stops at the end of the current chunk with a
+// checkpoint; --resume DIR continues from DIR's latest checkpoint, bit for bit.
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -40,13 +47,20 @@
 #include "gladius/off_gladius_presets.hpp"
 #include "gladius/off_gladius_trainer.hpp"
 #include "gladius/optidice_trainer.hpp"
+#include "host/cli/checkpoint_schedule.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/divergence_check.hpp"
+#include "host/cli/metrics_resume.hpp"
 #include "host/cli/number_options.hpp"
 #include "host/cli/replica_evaluation.hpp"
+#include "host/cli/run_folder.hpp"
+#include "host/cli/stop_signal.hpp"
 #include "host/core/algo_defaults.hpp"
 #include "host/core/atomic_file.hpp"
 #include "host/core/config_json.hpp"
+#include "host/core/input_file.hpp"
+#include "host/core/json_fields.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -68,6 +82,11 @@ struct TrainOptions {
   std::optional<float> gamma, schedule_c2;
   std::optional<std::uint64_t> seed;
   bool force = false;
+  // The run's life: checkpoints (every 0: a tenth of the run) and --resume.
+  std::optional<std::int64_t> checkpoint_every;
+  double checkpoint_minutes = 10;
+  int keep_checkpoints = 3;
+  std::string resume;
 };
 
 // The stabiliser flags, each a comma-separated list that joins the replica grid.
@@ -198,20 +217,23 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
   return c;
 }
 
-void prepare_out_dir(const fs::path& out, bool force) {
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec || !fs::is_directory(out)) {
-    throw std::runtime_error("--out " + out.string() + ": cannot create the run folder (" +
-                             ec.message() + ")");
-  }
-  for (const auto& entry : fs::directory_iterator(out)) {
-    const std::string name = entry.path().filename().string();
-    if (!force && (name.rfind("checkpoint-", 0) == 0 || name.rfind("metrics.", 0) == 0)) {
+// Takes the run folder: its lock, then no temporaries of a killed write, then no earlier run
+// (refused, or removed with --force) unless this run resumes it.
+std::unique_ptr<RunFolderLock> prepare_out_dir(const fs::path& out, bool force, bool resume) {
+  auto lock = std::make_unique<RunFolderLock>(out, resume ? "--resume" : "--out");
+  remove_stale_temporaries(out);
+  if (!resume && holds_train_run(out)) {
+    if (!force) {
       throw std::runtime_error("--out " + out.string() +
-                               " already holds a run; choose another folder or pass --force");
+                               " already holds a run; choose another folder, pass --force to "
+                               "replace it, or --resume " +
+                               out.string() + " to continue it");
     }
+    const std::size_t removed = remove_train_outputs(out);
+    std::cout << "--force: removed the " << removed << " files of the earlier run in "
+              << out.string() << "\n";
   }
+  return lock;
 }
 
 // Mean and std of one replica's evaluation returns; absent on rows without an evaluation.
@@ -230,17 +252,27 @@ std::string init_bias_text(const ReplicaConfig& r) {
 
 class MetricsLog {
  public:
-  // `num_actions` columns greedy_a<k> carry the probe's greedy-action shares.
-  MetricsLog(const fs::path& file, bool jsonl, int num_actions)
-      : jsonl_(jsonl), num_actions_(num_actions), out_(file, std::ios::trunc) {
-    if (!out_) throw std::runtime_error(file.string() + ": cannot open for writing");
-    if (!jsonl_) {
-      out_ << "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
-              "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,td_term,"
-              "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
-      for (int a = 0; a < num_actions_; ++a) out_ << "greedy_a" << a << ',';
-      out_ << "it_per_s,elapsed_s,eval_return,eval_std\n";
+  // `num_actions` columns greedy_a<k> carry the probe's greedy-action shares. `append`: a
+  // resumed run continues the file (truncate_metrics_after has cut it back to its checkpoint).
+  MetricsLog(const fs::path& file, bool jsonl, int num_actions, bool append)
+      : file_(file),
+        jsonl_(jsonl),
+        num_actions_(num_actions),
+        out_(file, append ? std::ios::app : std::ios::trunc) {
+    if (!out_) {
+      throw std::runtime_error(file.string() + ": cannot open for writing (" +
+                               std::strerror(errno) + ")");
     }
+    if (!jsonl_ && !append) out_ << csv_header(num_actions_);
+    check_written();
+  }
+  static std::string csv_header(int num_actions) {
+    std::string header =
+        "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
+        "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,td_term,"
+        "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
+    for (int a = 0; a < num_actions; ++a) header += "greedy_a" + std::to_string(a) + ',';
+    return header + "it_per_s,elapsed_s,eval_return,eval_std\n";
   }
   // `probe` is set for Off-GLADIUS only; the baselines leave its columns and the loss
   // diagnostics empty.
@@ -303,10 +335,23 @@ class MetricsLog {
         out_ << '\n';
       }
     }
-    out_.flush();
+    check_written();
   }
 
  private:
+  // A full disk or a lost file system stops the run: metrics that silently end mid-line would
+  // pass for a finished run (DESIGN.md section 13).
+  void check_written() {
+    errno = 0;
+    out_.flush();
+    if (!out_) {
+      const int error = errno;
+      throw std::runtime_error(file_.string() + ": write failed (" +
+                               (error != 0 ? std::strerror(error) : "stream error") + ")");
+    }
+  }
+
+  fs::path file_;
   bool jsonl_;
   int num_actions_;
   std::ofstream out_;
@@ -360,30 +405,89 @@ EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer
   return row;
 }
 
+// Where a run starts: a fresh one at iteration 0, a resumed one at its checkpoint.
+struct RunStart {
+  std::optional<Checkpoint> checkpoint;  // set on --resume
+  double elapsed_s = 0;                  // the elapsed_s the interrupted run had reached
+};
+
+// A run resumes through the trainer's restore() and set_iteration(); a trainer without them
+// cannot (DESIGN.md section 13).
+template <class Trainer>
+constexpr bool kTrainerResumes = requires(Trainer& t, const ReplicaState& s) {
+  t.restore(0, s);
+  t.set_iteration(std::int64_t{0});
+};
+
+template <class Trainer>
+void restore_trainer(Trainer& trainer, const Checkpoint& checkpoint, const std::string& algo) {
+  if constexpr (kTrainerResumes<Trainer>) {
+    for (int r = 0; r < trainer.replicas(); ++r) {
+      trainer.restore(r, checkpoint.replicas.at(static_cast<std::size_t>(r)));
+    }
+    trainer.set_iteration(checkpoint.iteration);
+  } else {
+    throw std::runtime_error("--resume: " + algo + " runs cannot be resumed yet");
+  }
+}
+
+// Writes the trainer's checkpoint at its iteration, unless its networks are no longer finite
+// (then the run has diverged and the folder keeps its last good checkpoint), and keeps the
+// latest `keep`.
+template <class Trainer>
+fs::path write_checkpoint(const Trainer& trainer, const fs::path& out, int keep,
+                          const std::string& hint) {
+  const Checkpoint checkpoint = make_checkpoint(trainer);
+  if (const std::optional<std::string> bad = non_finite_state(checkpoint)) {
+    const std::vector<fs::path> kept = list_checkpoints(out);
+    throw std::runtime_error("training diverged by iteration " +
+                             std::to_string(trainer.iteration()) + ": " + *bad + "; " +
+                             (kept.empty()
+                                  ? "no checkpoint was written"
+                                  : "the last good checkpoint is " + kept.back().string()) +
+                             "; " + hint);
+  }
+  const fs::path file = checkpoint_file(out, trainer.iteration());
+  save_checkpoint(file, checkpoint);
+  prune_checkpoints(out, keep);
+  return file;
+}
+
 // Trains to config.iterations, logging every log_every (and evaluating every eval_every with
-// --env) iterations, then writes the checkpoint. Written once for every trainer.
+// --env) iterations, writing checkpoints on the schedule, on a stop signal and at the end.
+// Written once for every trainer.
 template <class Trainer>
 void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
-                   const OffGladiusConfig& config, const fs::path& out, const Dataset& data) {
+                   const OffGladiusConfig& config, const fs::path& out, const Dataset& data,
+                   const RunStart& run_start) {
   const bool evaluate = !o.env.empty();
+  const std::string hint = o.algo == "cql"        ? "lower --lr-q or --cql-alpha"
+                           : o.algo == "optidice" ? "lower --lr-q / --lr-xi"
+                                                  : "lower --lr-q / --lr-xi or raise --lambda";
+  if (run_start.checkpoint) restore_trainer(trainer, *run_start.checkpoint, o.algo);
   MetricsLog log(out / ("metrics." + o.metrics_format), o.metrics_format == "jsonl",
-                 data.num_actions);
+                 data.num_actions, run_start.checkpoint.has_value());
+  const CheckpointPolicy policy{
+      o.checkpoint_every.value_or(default_checkpoint_every(config.iterations)),
+      o.checkpoint_minutes * 60.0, o.keep_checkpoints};
+  const CheckpointSchedule schedule(policy);
   constexpr int kProbeRows = 512;
   const std::vector<float> probe_obs = probe_states(data, kProbeRows);
   const auto start = std::chrono::steady_clock::now();
   auto last = start;
+  auto last_checkpoint = start;
   auto next_multiple = [](std::int64_t at, std::int64_t every) { return (at / every + 1) * every; };
   while (trainer.iteration() < config.iterations) {
     // Chunks end on log and evaluation iterations alike, so evaluations land exactly there.
-    std::int64_t stop =
-        std::min(next_multiple(trainer.iteration(), config.log_every), config.iterations);
-    if (evaluate) stop = std::min(stop, next_multiple(trainer.iteration(), o.eval_every));
-    const std::int64_t chunk = stop - trainer.iteration();
+    const std::int64_t previous = trainer.iteration();
+    std::int64_t stop = std::min(next_multiple(previous, config.log_every), config.iterations);
+    if (evaluate) stop = std::min(stop, next_multiple(previous, o.eval_every));
+    const std::int64_t chunk = stop - previous;
     trainer.train(chunk);
     const TrainingMetrics m = trainer.read_metrics();  // waits for the device
     const auto now = std::chrono::steady_clock::now();
     const double seconds = std::chrono::duration<double>(now - last).count();
-    const double elapsed = std::chrono::duration<double>(now - start).count();
+    const double elapsed = run_start.elapsed_s + std::chrono::duration<double>(now - start).count();
     last = now;
     const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
     EvalRow eval(config.replicas.size());
@@ -404,19 +508,37 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
                 << o.eval_policy << ", " << o.eval_episodes << " episodes)";
     }
     std::cout << "\n";
-    for (std::size_t r = 0; r < m.descent_loss.size(); ++r) {
-      if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
-        throw std::runtime_error("training diverged at iteration " + std::to_string(m.iteration) +
-                                 " in replica " + std::to_string(r) + " (non-finite loss); " +
-                                 (o.algo == "cql" ? "lower --lr-q or --cql-alpha"
-                                  : o.algo == "optidice"
-                                      ? "lower --lr-q / --lr-xi"
-                                      : "lower --lr-q / --lr-xi or raise --lambda"));
-      }
+    if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
+      const std::vector<fs::path> kept = list_checkpoints(out);
+      throw std::runtime_error(
+          "training diverged " +
+          (previous + 1 == m.iteration ? "at iteration " + std::to_string(m.iteration)
+                                       : "in iterations " + std::to_string(previous + 1) + " to " +
+                                             std::to_string(m.iteration)) +
+          ": " + *bad + " (non-finite); " +
+          (kept.empty() ? "no checkpoint was written"
+                        : "the last good checkpoint is " + kept.back().string()) +
+          "; " + hint);
+    }
+    const int stop_signal = StopSignalScope::requested();
+    const bool done = trainer.iteration() >= config.iterations;
+    const double since_checkpoint =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count();
+    if (!done && (stop_signal != 0 || schedule.due(previous, m.iteration, since_checkpoint))) {
+      const fs::path file = write_checkpoint(trainer, out, policy.keep, hint);
+      last_checkpoint = std::chrono::steady_clock::now();
+      last = last_checkpoint;  // it/s counts training, not the checkpoint
+      std::cout << "wrote " << file.string() << "\n";
+    }
+    if (!done && stop_signal != 0) {
+      throw StoppedBySignal(stop_signal,
+                            std::string("stopped by ") + strsignal(stop_signal) + " at iteration " +
+                                std::to_string(trainer.iteration()) + " of " +
+                                std::to_string(config.iterations) +
+                                "; continue with: gladius train --resume " + out.string());
     }
   }
-  const fs::path file = out / ("checkpoint-" + std::to_string(trainer.iteration()) + ".gckpt");
-  save_checkpoint(file, make_checkpoint(trainer));
+  const fs::path file = write_checkpoint(trainer, out, policy.keep, hint);
   std::cout << "wrote " << file.string() << "\n";
 }
 
@@ -442,10 +564,114 @@ CqlConfig build_cql_config(const TrainOptions& o, const MinariMetadata& meta,
   return c;
 }
 
-void run_train(const TrainOptions& o) {
+// What --resume reads back of a run's record: the options that shaped the run.
+nlohmann::json run_options_record(const TrainOptions& o, const CheckpointPolicy& policy) {
+  return {{"dataset", fs::absolute(o.dataset).string()},
+          {"backend", o.backend},
+          {"metrics_format", o.metrics_format},
+          {"env", o.env},
+          {"eval_every", o.eval_every},
+          {"eval_episodes", o.eval_episodes},
+          {"eval_policy", o.eval_policy},
+          {"eval_seed", o.eval_seed},
+          {"checkpoint_every", policy.every},
+          {"checkpoint_minutes", o.checkpoint_minutes},
+          {"keep_checkpoints", policy.keep}};
+}
+
+// The options of the run recorded in DIR/run.json (run_options_record), for --resume DIR.
+TrainOptions options_from_record(const nlohmann::json& record, const fs::path& file,
+                                 const std::string& dir) {
+  TrainOptions o;
+  try {
+    o.algo = json_string(record, "algo");
+    const nlohmann::json& run = json_member(record, "run");
+    o.backend = json_string(run, "backend");
+    o.dataset = json_string(run, "dataset");
+    o.metrics_format = json_string(run, "metrics_format");
+    o.env = json_string(run, "env");
+    o.eval_every =
+        json_integer<std::int64_t>(run, "eval_every", 1, std::numeric_limits<std::int64_t>::max());
+    o.eval_episodes = json_integer<int>(run, "eval_episodes", 1, std::numeric_limits<int>::max());
+    o.eval_policy = json_string(run, "eval_policy");
+    o.eval_seed =
+        json_integer<std::uint64_t>(run, "eval_seed", 0, std::numeric_limits<std::uint64_t>::max());
+    o.checkpoint_every = json_integer<std::int64_t>(run, "checkpoint_every", 1,
+                                                    std::numeric_limits<std::int64_t>::max());
+    o.checkpoint_minutes = json_float(run, "checkpoint_minutes");
+    o.keep_checkpoints =
+        json_integer<int>(run, "keep_checkpoints", 0, std::numeric_limits<int>::max());
+    if (o.algo == "cql") {
+      const nlohmann::json& cql = json_member(record, "cql");
+      o.cql_alpha = json_float(cql, "alpha");
+      o.target_update_every = json_integer<std::int64_t>(cql, "target_update_every", 1,
+                                                         std::numeric_limits<std::int64_t>::max());
+    }
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(file.string() + ": " + e.what() +
+                             "; the run record was not written by this version of gladius "
+                             "train, so the run cannot be resumed");
+  }
+  if (o.algo == "optidice") {
+    throw std::runtime_error(
+        "--resume " + dir +
+        ": OptiDICE runs cannot be resumed yet (their checkpoints do not hold the w network); "
+        "start a new run");
+  }
+  if (o.algo != "off-gladius" && o.algo != "cql") {
+    throw std::runtime_error(file.string() + ": algo '" + o.algo + "' is unknown");
+  }
+  o.out = dir;
+  o.resume = dir;
+  return o;
+}
+
+void check_lifecycle_options(const TrainOptions& o) {
+  if (o.checkpoint_every && *o.checkpoint_every < 1) {
+    throw std::invalid_argument("--checkpoint-every must be at least 1 (iterations)");
+  }
+  if (!(o.checkpoint_minutes > 0) || !std::isfinite(o.checkpoint_minutes)) {
+    throw std::invalid_argument("--checkpoint-minutes must be a positive number of minutes");
+  }
+  if (o.keep_checkpoints < 0) {
+    throw std::invalid_argument("--keep-checkpoints must be 0 (keep all) or more");
+  }
+}
+
+void run_train(const TrainOptions& given) {
+  // --resume DIR: the settings of the run in DIR, its folder held from the start.
+  TrainOptions o = given;
+  std::unique_ptr<RunFolderLock> lock;
+  RunStart run_start;
+  nlohmann::json resumed_record;
+  const bool resume = !given.resume.empty();
+  if (resume) {
+    const fs::path dir = given.resume;
+    if (!fs::is_directory(dir)) {
+      throw std::runtime_error("--resume " + given.resume + ": no such run folder");
+    }
+    lock = prepare_out_dir(dir, false, true);
+    const fs::path record_file = dir / "run.json";
+    try {
+      resumed_record = parse_json_within_depth(
+          read_input_file(record_file, "run record", std::uintmax_t{1} << 26), 64);
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error(record_file.string() + ": not a run record (" + e.what() + ")");
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(record_file.string() + ": " + e.what());
+    }
+    o = options_from_record(resumed_record, record_file, given.resume);
+    if (list_checkpoints(dir).empty()) {
+      throw std::runtime_error("--resume " + given.resume +
+                               ": the run wrote no checkpoint before it stopped, so there is "
+                               "nothing to continue; start it again with --force");
+    }
+    run_start.checkpoint = load_checkpoint(list_checkpoints(dir).back());
+  }
   if (o.metrics_format != "csv" && o.metrics_format != "jsonl") {
     throw std::invalid_argument("--metrics-format must be csv or jsonl");
   }
+  check_lifecycle_options(o);
   MinariMetadata meta;
   const Dataset data = load_minari(o.dataset, &meta);
   for (const std::string& warning : meta.warnings)
@@ -453,7 +679,7 @@ void run_train(const TrainOptions& o) {
   const bool evaluate = !o.env.empty();
   if (evaluate) {
     check_eval_env(o, data, meta);
-  } else if (!meta.env_id.empty()) {
+  } else if (!meta.env_id.empty() && !resume) {
     std::cout << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
               << " to evaluate the policy every --eval-every iterations\n";
   }
@@ -463,9 +689,33 @@ void run_train(const TrainOptions& o) {
   if (o.algo != "optidice" && o.optidice_alpha) {
     throw std::invalid_argument("--optidice-alpha needs --algo optidice");
   }
-  const OffGladiusConfig config = build_config(o, meta);
+  OffGladiusConfig config;
+  if (resume) {
+    // The run's own settings; its checkpoint must be of the same run and dataset.
+    const Checkpoint& checkpoint = *run_start.checkpoint;
+    const std::string what = "--resume " + o.resume + ": ";
+    config = config_from_json(resumed_record.at("config"));
+    config.validate();
+    if (config_to_json(checkpoint.config) != config_to_json(config) || checkpoint.algo != o.algo) {
+      throw std::runtime_error(what + "its latest checkpoint holds other settings than run.json");
+    }
+    if (resumed_record.value("transitions", std::int64_t{-1}) !=
+            static_cast<std::int64_t>(data.size()) ||
+        resumed_record.value("obs_dim", 0) != data.obs_dim ||
+        resumed_record.value("num_actions", 0) != data.num_actions) {
+      throw std::runtime_error(what + "the dataset " + o.dataset +
+                               " is not the one the run trained on (its size or shape differs)");
+    }
+    if (checkpoint.iteration >= config.iterations) {
+      throw std::runtime_error(what + "the run is complete (iteration " +
+                               std::to_string(checkpoint.iteration) + " of " +
+                               std::to_string(config.iterations) + "); nothing to continue");
+    }
+  } else {
+    config = build_config(o, meta);
+  }
   const fs::path out = o.out;
-  prepare_out_dir(out, o.force);
+  if (!resume) lock = prepare_out_dir(out, o.force, false);
   std::unique_ptr<Backend> backend = make_backend(o.backend);
 
   const bool cql = o.algo == "cql";
@@ -474,25 +724,45 @@ void run_train(const TrainOptions& o) {
   const OptiDiceConfig optidice_config =
       optidice ? build_optidice_config(o, meta, config) : OptiDiceConfig{};
 
-  nlohmann::json record = {{"algo", o.algo},
-                           {"preset", o.preset},
-                           {"dataset", o.dataset},
-                           {"env_id", meta.env_id},
-                           {"transitions", data.size()},
-                           {"obs_dim", data.obs_dim},
-                           {"num_actions", data.num_actions},
-                           {"backend", backend->name()},
-                           {"config", config_to_json(config)}};
-  if (cql) {
-    record["cql"] = {{"alpha", cql_config.alpha},
-                     {"target_update_every", cql_config.target_update_every},
-                     {"td_loss", "huber"}};
+  const CheckpointPolicy policy{
+      o.checkpoint_every.value_or(default_checkpoint_every(config.iterations)),
+      o.checkpoint_minutes * 60.0, o.keep_checkpoints};
+  o.checkpoint_every = policy.every;
+  if (resume) {
+    const fs::path metrics = out / ("metrics." + o.metrics_format);
+    const MetricsResumePoint point = truncate_metrics_after(
+        metrics, o.metrics_format == "jsonl", MetricsLog::csv_header(data.num_actions),
+        run_start.checkpoint->iteration);
+    run_start.elapsed_s = point.elapsed_s;
+    std::cout << "resuming " << out.string() << " from iteration "
+              << run_start.checkpoint->iteration << " of " << config.iterations << " ("
+              << point.rows_dropped << " metrics row" << (point.rows_dropped == 1 ? "" : "s")
+              << " after the checkpoint dropped)\n";
+  } else {
+    nlohmann::json record = {{"algo", o.algo},
+                             {"preset", o.preset},
+                             {"dataset", o.dataset},
+                             {"env_id", meta.env_id},
+                             {"transitions", data.size()},
+                             {"obs_dim", data.obs_dim},
+                             {"num_actions", data.num_actions},
+                             {"backend", backend->name()},
+                             {"config", config_to_json(config)},
+                             {"run", run_options_record(o, policy)}};
+    if (cql) {
+      record["cql"] = {{"alpha", cql_config.alpha},
+                       {"target_update_every", cql_config.target_update_every},
+                       {"td_loss", "huber"}};
+    }
+    if (optidice) {
+      record["optidice"] = {{"alpha", optidice_config.alpha},
+                            {"f", "soft-chi2"},
+                            {"policy_extraction", "weighted-bc"}};
+    }
+    write_file_atomically(out / "run.json", record.dump(2) + "\n");
   }
-  if (optidice) {
-    record["optidice"] = {
-        {"alpha", optidice_config.alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
-  }
-  write_file_atomically(out / "run.json", record.dump(2) + "\n");
+  // From here a stop signal ends the run with a checkpoint.
+  const StopSignalScope stop_signals;
 
   auto announce = [&](const char* name, const MlpLayout& layout) {
     std::cout << "training " << name << " on " << data.size() << " transitions ("
@@ -502,15 +772,27 @@ void run_train(const TrainOptions& o) {
   if (cql) {
     CqlTrainer trainer(*backend, data, cql_config);
     announce("CQL", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data);
+    train_and_log(o, *backend, trainer, config, out, data, run_start);
   } else if (optidice) {
     OptiDiceTrainer trainer(*backend, data, optidice_config);
     announce("OptiDICE", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data);
+    train_and_log(o, *backend, trainer, config, out, data, run_start);
   } else {
     OffGladiusTrainer trainer(*backend, data, config);
     announce("Off-GLADIUS", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data);
+    train_and_log(o, *backend, trainer, config, out, data, run_start);
+  }
+}
+
+// --resume DIR takes every setting from DIR/run.json; a flag beside it would be silently
+// ignored or make the resumed run differ from the one it continues.
+void check_resume_alone(const CLI::App& cmd) {
+  for (const CLI::Option* option : cmd.get_options()) {
+    const std::string name = option->get_name();
+    if (option->count() > 0 && name != "--resume" && name != "--help") {
+      throw std::invalid_argument("--resume takes every setting from the run's run.json; " + name +
+                                  " cannot be given with it");
+    }
   }
 }
 
@@ -529,9 +811,19 @@ void register_train_command(CLI::App& app) {
   add_number_option(cmd, "--target-update-every", o->target_update_every,
                     "CQL: iterations between hard target-network updates (default 8000)");
   cmd->add_option("--dataset", o->dataset,
-                  "Minari dataset: its folder, its data/ folder or main_data.hdf5")
-      ->required();
-  cmd->add_option("--out", o->out, "Run folder for metrics and checkpoints")->required();
+                  "Minari dataset: its folder, its data/ folder or main_data.hdf5 (required "
+                  "unless --resume)");
+  cmd->add_option("--out", o->out,
+                  "Run folder for metrics and checkpoints (required unless --resume)");
+  cmd->add_option("--resume", o->resume,
+                  "Continue the run in this folder from its latest checkpoint, with the settings "
+                  "of its run.json (no other option)");
+  add_number_option(cmd, "--checkpoint-every", o->checkpoint_every,
+                    "Iterations between checkpoints (default: a tenth of the run)");
+  add_number_option(cmd, "--checkpoint-minutes", o->checkpoint_minutes,
+                    "Minutes of wall time after which a checkpoint is written anyway (default 10)");
+  add_number_option(cmd, "--keep-checkpoints", o->keep_checkpoints,
+                    "Checkpoints kept, the latest (default 3; 0 keeps all)");
   cmd->add_option("--config", o->config, "TOML file of settings (see README)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--backend", o->backend, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));
@@ -583,8 +875,18 @@ void register_train_command(CLI::App& app) {
       ->check(CLI::IsMember({"greedy", "softmax"}));
   add_number_option(cmd, "--eval-seed", o->eval_seed,
                     "Evaluation episode i starts from reset(seed + i) (default 0)");
-  cmd->add_flag("--force", o->force, "Overwrite a run already in --out");
-  cmd->callback([o] { run_train(*o); });
+  cmd->add_flag("--force", o->force,
+                "Replace a run already in --out (its checkpoints, metrics and run.json are "
+                "removed)");
+  cmd->callback([o, cmd] {
+    if (!o->resume.empty()) {
+      check_resume_alone(*cmd);
+    } else if (o->dataset.empty() || o->out.empty()) {
+      throw std::invalid_argument(std::string(o->dataset.empty() ? "--dataset" : "--out") +
+                                  " is required (or --resume DIR to continue a run)");
+    }
+    run_train(*o);
+  });
 }
 
 }  // namespace gladius::cli
