@@ -500,7 +500,19 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
       probe = trainer.probe(probe_obs, kProbeRows);
       last = std::chrono::steady_clock::now();  // nor the probe
     }
-    log.write(m, config, it_per_s, elapsed, eval, probe);
+    try {
+      log.write(m, config, it_per_s, elapsed, eval, probe);
+    } catch (const std::runtime_error& e) {
+      // The run stops: the folder keeps its last checkpoint, from which it can continue.
+      const std::vector<fs::path> kept = list_checkpoints(out);
+      throw std::runtime_error(std::string(e.what()) + " at iteration " +
+                               std::to_string(m.iteration) + "; " +
+                               (kept.empty() ? "no checkpoint was written"
+                                             : "the last checkpoint is " + kept.back().string() +
+                                                   "; once the disk has room, continue with "
+                                                   "gladius train --resume " +
+                                                   out.string()));
+    }
     std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
               << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
     if (eval[0]) {

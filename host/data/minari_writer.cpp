@@ -3,8 +3,10 @@
 #include <hdf5.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -31,6 +33,17 @@ constexpr const char* kMinariVersion = "0.5.4";
 
 [[noreturn]] void fail(const std::string& what) {
   throw std::runtime_error("save_minari: " + what);
+}
+
+// A failed HDF5 write of `file`: the system's reason when the call left one in errno (callers
+// clear errno before the call), so a full disk reads as such.
+[[noreturn]] void fail_write(const fs::path& file, const std::string& what) {
+  const int error = errno;
+  const bool full = error == ENOSPC || error == EDQUOT;
+  fail(file.string() + ": " + what + " (" +
+       (error != 0 ? std::string(std::strerror(error))
+                   : std::string("the HDF5 library refused the write")) +
+       (full ? ")" : "; is the disk full?)"));
 }
 
 // Removes a temporary file unless it was published by a rename, so a failed save leaves
@@ -117,18 +130,20 @@ void check_episodes(const std::vector<Episode>& episodes, const MinariMetadata& 
   if (steps == 0) fail("the episodes hold no steps; a dataset needs at least one transition");
 }
 
-void write_int64_attribute(hid_t object, const char* name, std::int64_t value) {
+void write_int64_attribute(const fs::path& file, hid_t object, const char* name,
+                           std::int64_t value) {
   Hid space(H5Screate(H5S_SCALAR));
+  errno = 0;
   Hid attr(H5Acreate2(object, name, H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT));
   if (!attr || H5Awrite(attr.get(), H5T_NATIVE_INT64, &value) < 0) {
-    fail(std::string("cannot write attribute ") + name);
+    fail_write(file, std::string("cannot write attribute ") + name);
   }
 }
 
 // Chunked with an unlimited first dimension, as h5py creates them for minari, so minari can
 // later append steps to an episode of a gladius-written dataset.
-void write_dataset(hid_t group, const char* name, hid_t file_type, hid_t memory_type,
-                   const std::vector<hsize_t>& dims, const void* data) {
+void write_dataset(const fs::path& file, hid_t group, const char* name, hid_t file_type,
+                   hid_t memory_type, const std::vector<hsize_t>& dims, const void* data) {
   std::vector<hsize_t> max_dims = dims;
   max_dims[0] = H5S_UNLIMITED;
   std::vector<hsize_t> chunk = dims;
@@ -139,12 +154,13 @@ void write_dataset(hid_t group, const char* name, hid_t file_type, hid_t memory_
       H5Pset_chunk(plist.get(), static_cast<int>(chunk.size()), chunk.data()) < 0) {
     fail(std::string("cannot lay out dataset ") + name);
   }
+  errno = 0;
   Hid dataset(
       H5Dcreate2(group, name, file_type, space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT));
-  if (!dataset) fail(std::string("cannot create dataset ") + name);
+  if (!dataset) fail_write(file, std::string("cannot create dataset ") + name);
   if (dims[0] > 0 &&
       H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
-    fail(std::string("cannot write dataset ") + name);
+    fail_write(file, std::string("cannot write dataset ") + name);
   }
 }
 
@@ -156,23 +172,26 @@ void write_hdf5(const fs::path& path, const std::vector<Episode>& episodes, int 
   for (std::size_t e = 0; e < episodes.size(); ++e) {
     const Episode& ep = episodes[e];
     const std::string name = "episode_" + std::to_string(e);
+    errno = 0;
     Hid group(H5Gcreate2(file.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    if (!group) fail("cannot create group " + name);
+    if (!group) fail_write(path, "cannot create group " + name);
     // The attributes minari's HDF5Storage.update_episodes writes (no seed: gladius doesn't know).
-    write_int64_attribute(group.get(), "id", static_cast<std::int64_t>(e));
-    write_int64_attribute(group.get(), "total_steps", ep.length());
+    write_int64_attribute(path, group.get(), "id", static_cast<std::int64_t>(e));
+    write_int64_attribute(path, group.get(), "total_steps", ep.length());
     const auto t = static_cast<hsize_t>(ep.length());
-    write_dataset(group.get(), "observations", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
+    write_dataset(path, group.get(), "observations", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
                   {t + 1, static_cast<hsize_t>(obs_dim)}, ep.observations.data());
-    write_dataset(group.get(), "actions", H5T_STD_I64LE, H5T_NATIVE_INT64, {t}, ep.actions.data());
-    write_dataset(group.get(), "rewards", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {t},
+    write_dataset(path, group.get(), "actions", H5T_STD_I64LE, H5T_NATIVE_INT64, {t},
+                  ep.actions.data());
+    write_dataset(path, group.get(), "rewards", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {t},
                   ep.rewards.data());
-    write_dataset(group.get(), "terminations", bool_type.get(), bool_type.get(), {t},
+    write_dataset(path, group.get(), "terminations", bool_type.get(), bool_type.get(), {t},
                   ep.terminations.data());
-    write_dataset(group.get(), "truncations", bool_type.get(), bool_type.get(), {t},
+    write_dataset(path, group.get(), "truncations", bool_type.get(), bool_type.get(), {t},
                   ep.truncations.data());
   }
-  if (file.close() < 0) fail("cannot finish writing " + path.string() + " (disk full?)");
+  errno = 0;
+  if (file.close() < 0) fail_write(path, "cannot finish writing the file");
 }
 
 std::string metadata_text(const std::vector<Episode>& episodes, const MinariMetadata& meta,
@@ -227,7 +246,10 @@ void save_minari(const fs::path& dataset_dir, const std::vector<Episode>& episod
     std::ofstream out(json.path(), std::ios::binary | std::ios::trunc);
     out << metadata_text(episodes, metadata, ec ? 0.0 : size_mb);
     out.close();
-    if (!out) fail("cannot write " + json.path().string() + " (disk full?)");
+    if (!out) {
+      fail("cannot write " + json.path().string() + " (" + std::strerror(errno) +
+           "; is the disk full?)");
+    }
   }
   hdf5.publish_as(data_dir / "main_data.hdf5");
   json.publish_as(data_dir / "metadata.json");
