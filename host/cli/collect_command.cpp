@@ -23,6 +23,7 @@
 #include "gladius/evaluation.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/number_options.hpp"
+#include "host/cli/run_folder.hpp"
 #include "host/core/atomic_file.hpp"
 
 namespace gladius::cli {
@@ -89,6 +90,8 @@ void run_collect(const CollectOptions& o) {
   std::unique_ptr<BatchPolicy> behavior =
       make_batch_policy(o.behavior, o.env, o.num_envs, o.random_action_prob);
   std::unique_ptr<BatchPolicy> random = make_batch_policy("random", o.env, o.num_envs);
+  // A collection takes minutes: a second one into the same folder is refused, not interleaved.
+  const RunFolderLock lock(out, "--out");
 
   std::vector<Episode> episodes;
   nlohmann::json parts = nlohmann::json::array();

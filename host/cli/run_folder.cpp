@@ -60,14 +60,15 @@ bool same_file(int fd, const fs::path& path) {
 
 }  // namespace
 
-RunFolderLock::RunFolderLock(const fs::path& dir, const std::string& flag) {
+RunFolderLock::RunFolderLock(const fs::path& dir, const std::string& flag,
+                             const std::string& file_name) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir)) {
     throw std::runtime_error(flag + " " + dir.string() + ": cannot create the folder (" +
                              (ec ? ec.message() : "it is not a folder") + ")");
   }
-  file_ = dir / kFileName;
+  file_ = dir / file_name;
   // A holder removes the file as it ends: the file this process locked must still be the one
   // that the name points to, or another process may already hold a new one; then try again.
   for (int attempt = 0; attempt < 100; ++attempt) {

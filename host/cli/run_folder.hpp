@@ -17,8 +17,11 @@ class RunFolderLock {
  public:
   // Creates `dir` when missing and takes its lock. Throws std::runtime_error naming the folder
   // and the holder when a running process holds it. A lock file left by a process that has ended
-  // is taken over, saying so on stdout. `flag` names the option that chose the folder.
-  RunFolderLock(const std::filesystem::path& dir, const std::string& flag);
+  // is taken over, saying so on stdout. `flag` names the option that chose the folder;
+  // `file_name` lets processes that share a folder each lock their own part of it (a sweep's
+  // shards).
+  RunFolderLock(const std::filesystem::path& dir, const std::string& flag,
+                const std::string& file_name = kFileName);
   ~RunFolderLock();
   RunFolderLock(const RunFolderLock&) = delete;
   RunFolderLock& operator=(const RunFolderLock&) = delete;

@@ -21,6 +21,7 @@
 #include "gladius/optidice_trainer.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/replica_evaluation.hpp"
+#include "host/cli/run_folder.hpp"
 #include "host/cli/sweep_mpi.hpp"
 #include "host/cli/sweep_results.hpp"
 #include "host/core/algo_defaults.hpp"
@@ -177,6 +178,8 @@ void run_sweep(const SweepOptions& o, const MpiWorld* world) {
     return;
   }
   const fs::path out = o.out;
+  // One process per results table: shards share the folder, two sweeps of one shard do not.
+  const RunFolderLock lock(out, "--out", results_file_name(shard) + ".lock");
   // Under MPI each rank of a host takes its own GPU.
   std::unique_ptr<Backend> backend = world != nullptr && o.backend == "cuda"
                                          ? make_cuda_backend(world->local_rank)

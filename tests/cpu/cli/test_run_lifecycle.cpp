@@ -222,6 +222,56 @@ TEST_F(RunLifecycle, ASecondRunOnAHeldFolderIsRefused) {
   EXPECT_FALSE(fs::exists(out / "gladius.lock"));    // removed by the run as it ended
 }
 
+// Holds `file` as a running gladius would; released when the returned descriptor is closed.
+int hold_lock(const fs::path& file) {
+  const int fd = ::open(file.c_str(), O_RDWR | O_CREAT, 0644);
+  if (fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+TEST_F(RunLifecycle, SweepsAndCollectionsRefuseAHeldFolder) {
+  const fs::path sweep = dir() / "sweep";
+  fs::create_directories(sweep);
+  std::ofstream(dir() / "grid.toml")
+      << "algo = \"off-gladius\"\niterations = 10\nlog_every = 10\nbatch = 16\nhidden = [4]\n"
+         "[[dataset]]\nenv = \"none\"\nname = \"tab\"\npath = \"data\"\n";
+  int fd = hold_lock(sweep / "results.csv.lock");
+  ASSERT_GE(fd, 0);
+  const std::string sweep_args =
+      "sweep --grid " + quoted(dir() / "grid.toml") + " --out " + quoted(sweep);
+  CliResult r = run(sweep_args);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.err_lines(), 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("in use by another gladius run"));
+  EXPECT_FALSE(fs::exists(sweep / "results.csv"));
+  // A shard locks its own table: it may run beside the held one.
+  r = run(sweep_args + " --shard 0/2");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(sweep / "results-shard-0-of-2.csv"));
+  ::close(fd);
+  r = run(sweep_args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+
+  const fs::path col = dir() / "col";
+  fs::create_directories(col);
+  fd = hold_lock(col / "gladius.lock");
+  ASSERT_GE(fd, 0);
+  const std::string collect =
+      "collect --env CartPole-v1 --behavior random --transitions 100 "
+      "--random-transitions 0 --out " +
+      quoted(col);
+  r = run(collect);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("in use by another gladius run"));
+  EXPECT_FALSE(fs::exists(col / "data" / "main_data.hdf5"));
+  ::close(fd);
+  r = run(collect);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
 TEST_F(RunLifecycle, AStaleLockIsTakenOverAndTemporariesAreCleared) {
   const fs::path out = dir() / "run";
   fs::create_directories(out);
