@@ -15,6 +15,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -461,6 +462,50 @@ TEST_F(RunLifecycle, CqlResumesBitForBit) {
   EXPECT_EQ(read_text(cut / "checkpoint-3000.gckpt"), read_text(whole / "checkpoint-3000.gckpt"));
   EXPECT_EQ(metrics_without_timing(cut / "metrics.csv"),
             metrics_without_timing(whole / "metrics.csv"));
+}
+
+TEST_F(RunLifecycle, ResumeOfJsonlMetricsWithEvaluationEqualsTheUninterruptedRun) {
+  // A CartPole dataset, so that the evaluation (its own random draws) runs too.
+  const fs::path cartpole = dir() / "cartpole";
+  ASSERT_EQ(run("collect --env CartPole-v1 --behavior random --transitions 3000 "
+                "--random-transitions 0 --out " +
+                quoted(cartpole))
+                .exit_code,
+            0);
+  auto train = [&](const fs::path& out) {
+    return "train --dataset " + quoted(cartpole) + " --out " + quoted(out) +
+           " --hidden 16 --batch 64 --xi-steps 2 --iters 200 --log-every 10 --checkpoint-every 50"
+           " --metrics-format jsonl --env CartPole-v1 --eval-every 25 --eval-episodes 2 --seeds 2";
+  };
+  const fs::path whole = dir() / "whole", cut = dir() / "cut";
+  ASSERT_EQ(run(train(whole)).exit_code, 0);
+  ASSERT_EQ(run(train(cut)).exit_code, 0);
+  // The state a run killed just after iteration 150 leaves: checkpoint 100 the latest, the
+  // metrics running beyond it.
+  fs::remove(cut / "checkpoint-200.gckpt");
+  fs::remove(cut / "checkpoint-150.gckpt");
+  ASSERT_EQ(load_checkpoint(resolve_checkpoint(cut)).iteration, 100);
+  const CliResult r = run("train --resume " + quoted(cut));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("from iteration 100 of 200"));
+  EXPECT_EQ(read_text(cut / "checkpoint-200.gckpt"), read_text(whole / "checkpoint-200.gckpt"));
+  // Every JSONL row, without the timings, in the same order.
+  auto rows = [](const fs::path& file) {
+    std::vector<std::string> kept;
+    std::istringstream in(read_text(file));
+    std::string line;
+    while (std::getline(in, line)) {
+      nlohmann::json row = nlohmann::json::parse(line);
+      row.erase("it_per_s");
+      row.erase("elapsed_s");
+      kept.push_back(row.dump());
+    }
+    return kept;
+  };
+  const std::vector<std::string> expected = rows(whole / "metrics.jsonl");
+  EXPECT_EQ(rows(cut / "metrics.jsonl"), expected);
+  EXPECT_EQ(expected.size(), 2u * (20 + 4));  // log points and the evaluation points between
+  EXPECT_THAT(read_text(cut / "metrics.jsonl"), HasSubstr("\"eval_return\":"));
 }
 
 TEST_F(RunLifecycle, ResumeRefusals) {
