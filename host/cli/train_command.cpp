@@ -610,7 +610,11 @@ TrainOptions options_from_record(const nlohmann::json& record, const fs::path& f
         json_integer<std::uint64_t>(run, "eval_seed", 0, std::numeric_limits<std::uint64_t>::max());
     o.checkpoint_every = json_integer<std::int64_t>(run, "checkpoint_every", 1,
                                                     std::numeric_limits<std::int64_t>::max());
-    o.checkpoint_minutes = json_float(run, "checkpoint_minutes");
+    const nlohmann::json& minutes = json_member(run, "checkpoint_minutes");
+    if (!minutes.is_number() || !(minutes.get<double>() > 0)) {
+      throw std::invalid_argument("checkpoint_minutes must be a positive number");
+    }
+    o.checkpoint_minutes = minutes.get<double>();
     o.keep_checkpoints =
         json_integer<int>(run, "keep_checkpoints", 0, std::numeric_limits<int>::max());
     if (o.algo == "cql") {

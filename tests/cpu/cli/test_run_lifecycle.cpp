@@ -59,30 +59,44 @@ class Gladius {
     if (rc != 0) pid_ = -1;
   }
   ~Gladius() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      wait();
-    }
+    signal(SIGKILL);
+    wait();
   }
   Gladius(const Gladius&) = delete;
   Gladius& operator=(const Gladius&) = delete;
   pid_t pid() const { return pid_; }
-  // The raw wait status.
+  // The raw wait status, once the process has ended.
   int wait() {
-    int status = 0;
-    while (pid_ > 0 && ::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+    while (pid_ > 0) {
+      int status = 0;
+      const pid_t r = ::waitpid(pid_, &status, 0);
+      if (r == pid_) {
+        reaped(status);
+      } else if (r < 0 && errno != EINTR) {
+        pid_ = -1;
+      }
     }
-    pid_ = -1;
-    return status;
+    return status_;
+  }
+  // Sends `signal` while the process runs (never to a pid that may have been reused).
+  void signal(int signal) {
+    if (running()) ::kill(pid_, signal);
   }
   bool running() {
     if (pid_ <= 0) return false;
     int status = 0;
-    return ::waitpid(pid_, &status, WNOHANG) == 0;
+    if (::waitpid(pid_, &status, WNOHANG) != pid_) return true;
+    reaped(status);
+    return false;
   }
 
  private:
+  void reaped(int status) {
+    status_ = status;
+    pid_ = -1;  // never signalled again: the pid may already be another process's
+  }
   pid_t pid_ = -1;
+  int status_ = 0;
 };
 
 // Rows of a metrics CSV without the wall-time columns (it_per_s, elapsed_s), which differ between
@@ -137,6 +151,10 @@ std::vector<std::string> checkpoint_names(const fs::path& dir) {
 class RunLifecycle : public ::testing::Test {
  protected:
   void SetUp() override {
+    // One thread per run: timings that hold on a loaded machine, where OpenMP threads that
+    // spin-wait on shared cores slow a run by orders of magnitude. (The numbers do not depend
+    // on the thread count, DESIGN.md section 2.4.)
+    ::setenv("OMP_NUM_THREADS", "1", 1);
     scratch_ = std::make_unique<ScratchDir>(
         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     data_ = dir() / "data";
@@ -149,7 +167,7 @@ class RunLifecycle : public ::testing::Test {
     return "train --dataset " + quoted(data_) + " --out " + quoted(out) +
            " --hidden 4 --batch 16 --xi-steps 2 ";
   }
-  // A run long enough (a few seconds) for a signal to land in its middle.
+  // A run long enough (a second or two) for a signal to land in its middle.
   std::vector<std::string> long_train(const fs::path& out) const {
     return {"train",
             "--dataset",
@@ -157,9 +175,9 @@ class RunLifecycle : public ::testing::Test {
             "--out",
             out.string(),
             "--hidden",
-            "64,64",
+            "32,32",
             "--batch",
-            "256",
+            "128",
             "--xi-steps",
             "2",
             "--iters",
@@ -176,7 +194,7 @@ class RunLifecycle : public ::testing::Test {
   // Starts `args`, waits until its metrics reach `iteration`, then sends `signal`; returns the
   // wait status.
   int interrupt(const std::vector<std::string>& args, const fs::path& out, std::int64_t iteration,
-                int signal, bool twice = false) {
+                int signal) {
     Gladius child(args, dir() / "child.stdout", dir() / "child.stderr");
     EXPECT_GT(child.pid(), 0);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
@@ -188,8 +206,7 @@ class RunLifecycle : public ::testing::Test {
     }
     EXPECT_TRUE(child.running()) << "the run ended before it could be interrupted: "
                                  << read_text(dir() / "child.stderr");
-    ::kill(child.pid(), signal);
-    if (twice) ::kill(child.pid(), signal);
+    child.signal(signal);
     return child.wait();
   }
 
@@ -389,14 +406,14 @@ TEST_F(RunLifecycle, TheSameSignalTwiceStopsAtOnce) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  ::kill(child.pid(), SIGINT);
+  child.signal(SIGINT);
   // Signals of one kind do not queue: the second must come after the first was handled.
   while (read_text(dir() / "child.stderr").find("stopping after") == std::string::npos &&
          child.running() && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   ASSERT_TRUE(child.running()) << "the first signal did not wait for the chunk to end";
-  ::kill(child.pid(), SIGINT);
+  child.signal(SIGINT);
   const int status = child.wait();
   ASSERT_TRUE(WIFSIGNALED(status)) << read_text(dir() / "child.stderr");
   EXPECT_EQ(WTERMSIG(status), SIGINT);
@@ -444,8 +461,8 @@ TEST_F(RunLifecycle, CqlResumesBitForBit) {
                                     "cql",          "--dataset",
                                     data_.string(), "--out",
                                     out.string(),   "--hidden",
-                                    "64,64",        "--batch",
-                                    "256",          "--iters",
+                                    "32,32",        "--batch",
+                                    "128",          "--iters",
                                     "3000",         "--log-every",
                                     "20",           "--checkpoint-every",
                                     "400",          "--target-update-every",
