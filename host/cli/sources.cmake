@@ -23,6 +23,7 @@ set(gladius_cli_sources
   cli/checkpoint_schedule.cpp
   cli/metrics_resume.cpp
   cli/divergence_check.cpp
+  cli/run_record.cpp
 )
 
 # The plot script of `gladius reproduce`, kept as a Python file and compiled into the driver as

@@ -50,17 +50,16 @@
 #include "host/cli/checkpoint_schedule.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
-#include "host/cli/divergence_check.hpp"
 #include "host/cli/metrics_resume.hpp"
 #include "host/cli/number_options.hpp"
 #include "host/cli/replica_evaluation.hpp"
 #include "host/cli/run_folder.hpp"
+#include "host/cli/run_record.hpp"
 #include "host/cli/stop_signal.hpp"
+#include "host/cli/trainer_lifecycle.hpp"
 #include "host/core/algo_defaults.hpp"
 #include "host/core/atomic_file.hpp"
 #include "host/core/config_json.hpp"
-#include "host/core/input_file.hpp"
-#include "host/core/json_fields.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -411,48 +410,6 @@ struct RunStart {
   double elapsed_s = 0;                  // the elapsed_s the interrupted run had reached
 };
 
-// A run resumes through the trainer's restore() and set_iteration(); a trainer without them
-// cannot (DESIGN.md section 13).
-template <class Trainer>
-constexpr bool kTrainerResumes = requires(Trainer& t, const ReplicaState& s) {
-  t.restore(0, s);
-  t.set_iteration(std::int64_t{0});
-};
-
-template <class Trainer>
-void restore_trainer(Trainer& trainer, const Checkpoint& checkpoint, const std::string& algo) {
-  if constexpr (kTrainerResumes<Trainer>) {
-    for (int r = 0; r < trainer.replicas(); ++r) {
-      trainer.restore(r, checkpoint.replicas.at(static_cast<std::size_t>(r)));
-    }
-    trainer.set_iteration(checkpoint.iteration);
-  } else {
-    throw std::runtime_error("--resume: " + algo + " runs cannot be resumed yet");
-  }
-}
-
-// Writes the trainer's checkpoint at its iteration, unless its networks are no longer finite
-// (then the run has diverged and the folder keeps its last good checkpoint), and keeps the
-// latest `keep`.
-template <class Trainer>
-fs::path write_checkpoint(const Trainer& trainer, const fs::path& out, int keep,
-                          const std::string& hint) {
-  const Checkpoint checkpoint = make_checkpoint(trainer);
-  if (const std::optional<std::string> bad = non_finite_state(checkpoint)) {
-    const std::vector<fs::path> kept = list_checkpoints(out);
-    throw std::runtime_error("training diverged by iteration " +
-                             std::to_string(trainer.iteration()) + ": " + *bad + "; " +
-                             (kept.empty()
-                                  ? "no checkpoint was written"
-                                  : "the last good checkpoint is " + kept.back().string()) +
-                             "; " + hint);
-  }
-  const fs::path file = checkpoint_file(out, trainer.iteration());
-  save_checkpoint(file, checkpoint);
-  prune_checkpoints(out, keep);
-  return file;
-}
-
 // Trains to config.iterations, logging every log_every (and evaluating every eval_every with
 // --env) iterations, writing checkpoints on the schedule, on a stop signal and at the end.
 // Written once for every trainer.
@@ -504,14 +461,13 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
       log.write(m, config, it_per_s, elapsed, eval, probe);
     } catch (const std::runtime_error& e) {
       // The run stops: the folder keeps its last checkpoint, from which it can continue.
-      const std::vector<fs::path> kept = list_checkpoints(out);
       throw std::runtime_error(std::string(e.what()) + " at iteration " +
-                               std::to_string(m.iteration) + "; " +
-                               (kept.empty() ? "no checkpoint was written"
-                                             : "the last checkpoint is " + kept.back().string() +
-                                                   "; once the disk has room, continue with "
-                                                   "gladius train --resume " +
-                                                   out.string()));
+                               std::to_string(m.iteration) + "; " + last_checkpoint_text(out, "") +
+                               (list_checkpoints(out).empty()
+                                    ? ""
+                                    : "; once the disk has room, continue with gladius train "
+                                      "--resume " +
+                                          out.string()));
     }
     std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
               << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
@@ -521,16 +477,12 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
     }
     std::cout << "\n";
     if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
-      const std::vector<fs::path> kept = list_checkpoints(out);
       throw std::runtime_error(
           "training diverged " +
           (previous + 1 == m.iteration ? "at iteration " + std::to_string(m.iteration)
                                        : "in iterations " + std::to_string(previous + 1) + " to " +
                                              std::to_string(m.iteration)) +
-          ": " + *bad + " (non-finite); " +
-          (kept.empty() ? "no checkpoint was written"
-                        : "the last good checkpoint is " + kept.back().string()) +
-          "; " + hint);
+          ": " + *bad + " (non-finite); " + last_checkpoint_text(out, "good ") + "; " + hint);
     }
     const int stop_signal = StopSignalScope::requested();
     const bool done = trainer.iteration() >= config.iterations;
@@ -576,67 +528,40 @@ CqlConfig build_cql_config(const TrainOptions& o, const MinariMetadata& meta,
   return c;
 }
 
-// What --resume reads back of a run's record: the options that shaped the run.
-nlohmann::json run_options_record(const TrainOptions& o, const CheckpointPolicy& policy) {
-  return {{"dataset", fs::absolute(o.dataset).string()},
-          {"backend", o.backend},
-          {"metrics_format", o.metrics_format},
-          {"env", o.env},
-          {"eval_every", o.eval_every},
-          {"eval_episodes", o.eval_episodes},
-          {"eval_policy", o.eval_policy},
-          {"eval_seed", o.eval_seed},
-          {"checkpoint_every", policy.every},
-          {"checkpoint_minutes", o.checkpoint_minutes},
-          {"keep_checkpoints", policy.keep}};
+// What run.json records for --resume (host/cli/run_record.hpp), and back.
+RunOptions recorded_options(const TrainOptions& o) {
+  RunOptions r;
+  r.algo = o.algo;
+  r.dataset = fs::absolute(o.dataset).string();
+  r.backend = o.backend;
+  r.metrics_format = o.metrics_format;
+  r.env = o.env;
+  r.eval_every = o.eval_every;
+  r.eval_episodes = o.eval_episodes;
+  r.eval_policy = o.eval_policy;
+  r.eval_seed = o.eval_seed;
+  r.checkpoint_every = o.checkpoint_every.value_or(0);
+  r.checkpoint_minutes = o.checkpoint_minutes;
+  r.keep_checkpoints = o.keep_checkpoints;
+  return r;
 }
 
-// The options of the run recorded in DIR/run.json (run_options_record), for --resume DIR.
-TrainOptions options_from_record(const nlohmann::json& record, const fs::path& file,
-                                 const std::string& dir) {
+TrainOptions options_of_run(const RunOptions& r, const std::string& dir) {
   TrainOptions o;
-  try {
-    o.algo = json_string(record, "algo");
-    const nlohmann::json& run = json_member(record, "run");
-    o.backend = json_string(run, "backend");
-    o.dataset = json_string(run, "dataset");
-    o.metrics_format = json_string(run, "metrics_format");
-    o.env = json_string(run, "env");
-    o.eval_every =
-        json_integer<std::int64_t>(run, "eval_every", 1, std::numeric_limits<std::int64_t>::max());
-    o.eval_episodes = json_integer<int>(run, "eval_episodes", 1, std::numeric_limits<int>::max());
-    o.eval_policy = json_string(run, "eval_policy");
-    o.eval_seed =
-        json_integer<std::uint64_t>(run, "eval_seed", 0, std::numeric_limits<std::uint64_t>::max());
-    o.checkpoint_every = json_integer<std::int64_t>(run, "checkpoint_every", 1,
-                                                    std::numeric_limits<std::int64_t>::max());
-    const nlohmann::json& minutes = json_member(run, "checkpoint_minutes");
-    if (!minutes.is_number() || !(minutes.get<double>() > 0)) {
-      throw std::invalid_argument("checkpoint_minutes must be a positive number");
-    }
-    o.checkpoint_minutes = minutes.get<double>();
-    o.keep_checkpoints =
-        json_integer<int>(run, "keep_checkpoints", 0, std::numeric_limits<int>::max());
-    if (o.algo == "cql") {
-      const nlohmann::json& cql = json_member(record, "cql");
-      o.cql_alpha = json_float(cql, "alpha");
-      o.target_update_every = json_integer<std::int64_t>(cql, "target_update_every", 1,
-                                                         std::numeric_limits<std::int64_t>::max());
-    }
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(file.string() + ": " + e.what() +
-                             "; the run record was not written by this version of gladius "
-                             "train, so the run cannot be resumed");
-  }
-  if (o.algo == "optidice") {
-    throw std::runtime_error(
-        "--resume " + dir +
-        ": OptiDICE runs cannot be resumed yet (their checkpoints do not hold the w network); "
-        "start a new run");
-  }
-  if (o.algo != "off-gladius" && o.algo != "cql") {
-    throw std::runtime_error(file.string() + ": algo '" + o.algo + "' is unknown");
-  }
+  o.algo = r.algo;
+  o.dataset = r.dataset;
+  o.backend = r.backend;
+  o.metrics_format = r.metrics_format;
+  o.env = r.env;
+  o.eval_every = r.eval_every;
+  o.eval_episodes = r.eval_episodes;
+  o.eval_policy = r.eval_policy;
+  o.eval_seed = r.eval_seed;
+  o.checkpoint_every = r.checkpoint_every;
+  o.checkpoint_minutes = r.checkpoint_minutes;
+  o.keep_checkpoints = r.keep_checkpoints;
+  o.cql_alpha = r.cql_alpha;
+  o.target_update_every = r.target_update_every;
   o.out = dir;
   o.resume = dir;
   return o;
@@ -667,16 +592,9 @@ void run_train(const TrainOptions& given) {
       throw std::runtime_error("--resume " + given.resume + ": no such run folder");
     }
     lock = prepare_out_dir(dir, false, true);
-    const fs::path record_file = dir / "run.json";
-    try {
-      resumed_record = parse_json_within_depth(
-          read_input_file(record_file, "run record", std::uintmax_t{1} << 26), 64);
-    } catch (const nlohmann::json::exception& e) {
-      throw std::runtime_error(record_file.string() + ": not a run record (" + e.what() + ")");
-    } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(record_file.string() + ": " + e.what());
-    }
-    o = options_from_record(resumed_record, record_file, given.resume);
+    RecordedRun recorded = read_run_record(dir);
+    o = options_of_run(recorded.options, given.resume);
+    resumed_record = std::move(recorded.record);
     if (list_checkpoints(dir).empty()) {
       throw std::runtime_error("--resume " + given.resume +
                                ": the run wrote no checkpoint before it stopped, so there is "
@@ -764,7 +682,7 @@ void run_train(const TrainOptions& given) {
                              {"num_actions", data.num_actions},
                              {"backend", backend->name()},
                              {"config", config_to_json(config)},
-                             {"run", run_options_record(o, policy)}};
+                             {"run", run_options_json(recorded_options(o))}};
     if (cql) {
       record["cql"] = {{"alpha", cql_config.alpha},
                        {"target_update_every", cql_config.target_update_every},
