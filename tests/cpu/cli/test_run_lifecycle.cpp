@@ -452,6 +452,8 @@ TEST_F(RunLifecycle, ResumeEqualsTheUninterruptedRunBitForBit) {
     EXPECT_EQ(metrics_without_timing(out / "metrics.csv"),
               metrics_without_timing(whole / "metrics.csv"));
     EXPECT_EQ(read_text(out / "run.json"), read_text(whole / "run.json"));
+    // The same latest 3 kept: the stop's extra checkpoint has been pruned like any other.
+    EXPECT_EQ(checkpoint_names(out), checkpoint_names(whole));
   }
 }
 
