@@ -232,6 +232,7 @@ void BM_AdamStep(benchmark::State& state) {
   a.v = f.v.data();
   a.step_size = f.step_size.data();
   a.step = f.counters.data();
+  a.schedule_clock = f.counters.data() + 1;  // the kernel reads it: never null
   time_op(state, f, "adam", [&] { f.backend->adam_step(a); });
   state.counters["GB/s"] = benchmark::Counter(28.0 * double(a.stride) * f.R,
                                               benchmark::Counter::kIsIterationInvariantRate);
@@ -283,7 +284,7 @@ Dataset random_dataset(const PaperConfig& paper) {
 }
 
 // R replicas (seeds 0 .. R-1) of the config's first replica.
-void set_replicas(OffGladiusConfig& config, int R) {
+void set_replicas(TrainerConfig& config, int R) {
   const ReplicaConfig base = config.replicas.front();
   config.replicas.clear();
   for (int r = 0; r < R; ++r)
@@ -293,7 +294,6 @@ void set_replicas(OffGladiusConfig& config, int R) {
 // Whole iterations through a trainer (for Off-GLADIUS: xi_steps ascent steps and one descent
 // step), with the paper config of the environment and R replicas, timed over a CUDA-graph
 // replay.
-template <class Trainer>
 void time_iterations(benchmark::State& state, const PaperConfig& paper, int R, CudaBackend& backend,
                      Trainer& trainer) {
   trainer.train(5);

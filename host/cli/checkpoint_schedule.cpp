@@ -11,8 +11,11 @@ namespace gladius::cli {
 
 namespace fs = std::filesystem;
 
-std::int64_t default_checkpoint_every(std::int64_t iterations) {
-  return std::max<std::int64_t>(1, iterations / 10 + (iterations % 10 != 0 ? 1 : 0));
+std::int64_t default_checkpoint_every(std::int64_t iterations, std::int64_t log_every) {
+  const std::int64_t tenth = std::max<std::int64_t>(1, iterations / 10 + (iterations % 10 != 0));
+  if (log_every < 1) return tenth;
+  // No overflow: the result is at most max(log_every, 2 * tenth).
+  return (tenth / log_every + (tenth % log_every != 0)) * log_every;
 }
 
 bool CheckpointSchedule::due(std::int64_t previous, std::int64_t iteration,

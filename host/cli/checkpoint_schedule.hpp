@@ -1,7 +1,7 @@
 // When `gladius train` writes a checkpoint during a run, and how many it keeps (DESIGN.md
-// section 13). Checkpoints are written only where a chunk of iterations ends (a log or
-// evaluation point): there the device metrics have just been read and reset, so a checkpoint
-// holds everything a resumed run needs to continue bit for bit.
+// section 13). The training loop ends a chunk at every multiple of the checkpoint period, so
+// checkpoints fall on the period's multiples, between log points too: a checkpoint holds the
+// metric sums not read yet, so a resumed run continues bit for bit from any of them.
 #pragma once
 
 #include <cstdint>
@@ -16,13 +16,14 @@ struct CheckpointPolicy {
   int keep = 3;              // checkpoints kept, the latest; 0 keeps all
 };
 
-// The default --checkpoint-every: a tenth of the run, rounded up (at least 1).
-std::int64_t default_checkpoint_every(std::int64_t iterations);
+// The default --checkpoint-every: a tenth of the run, rounded up to a whole number of log
+// intervals, so that by default every checkpoint falls on a metrics row.
+std::int64_t default_checkpoint_every(std::int64_t iterations, std::int64_t log_every);
 
 class CheckpointSchedule {
  public:
   explicit CheckpointSchedule(const CheckpointPolicy& policy) : policy_(policy) {}
-  // Whether the chunk that ran from `previous` to `iteration` ends with a checkpoint: it passed
+  // Whether the chunk that ran from `previous` to `iteration` ends with a checkpoint: it reached
   // a multiple of `every`, or `seconds_since_last` (since the last checkpoint or the start)
   // reached max_seconds.
   bool due(std::int64_t previous, std::int64_t iteration, double seconds_since_last) const;

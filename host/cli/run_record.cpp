@@ -3,6 +3,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "gladius/trainer.hpp"
 #include "host/core/input_file.hpp"
 #include "host/core/json_fields.hpp"
 
@@ -57,25 +58,17 @@ RecordedRun read_run_record(const fs::path& dir) {
     }
     o.checkpoint_minutes = minutes.get<double>();
     o.keep_checkpoints = json_integer<int>(r, "keep_checkpoints", 0, kInt);
-    if (o.algo == "cql") {
-      const nlohmann::json& cql = json_member(run.record, "cql");
-      o.cql_alpha = json_float(cql, "alpha");
-      o.target_update_every = json_integer<std::int64_t>(cql, "target_update_every", 1, kInt64);
-    }
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(file.string() + ": " + e.what() +
                              "; the run record was not written by this version of gladius "
                              "train, so the run cannot be resumed");
   }
-  // The algorithms whose checkpoints hold all of their training state (DESIGN.md section 6).
-  if (o.algo == "optidice") {
-    throw std::runtime_error(
-        "--resume " + dir.string() +
-        ": OptiDICE runs cannot be resumed yet (their checkpoints do not hold the w network); "
-        "start a new run");
-  }
-  if (o.algo != "off-gladius" && o.algo != "cql") {
-    throw std::runtime_error(file.string() + ": algo '" + o.algo + "' is unknown");
+  // Every algorithm resumes: its checkpoint holds all of its training state (DESIGN.md
+  // section 7).
+  try {
+    parse_algo(o.algo);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
   }
   return run;
 }

@@ -1,12 +1,11 @@
 // The options of a `gladius train` run that --resume needs back, as run.json records them under
 // "run" (DESIGN.md section 13). The resolved training config is recorded beside them, under
-// "config", and the baselines' settings under "cql" / "optidice".
+// "config" and, for a baseline, "algo_settings" (the registry's JSON, DESIGN.md section 2.3).
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
-#include <optional>
 #include <string>
 
 namespace gladius::cli {
@@ -24,9 +23,6 @@ struct RunOptions {
   std::int64_t checkpoint_every = 0;
   double checkpoint_minutes = 0;
   int keep_checkpoints = 0;
-  // CQL's own settings, from run.json "cql".
-  std::optional<float> cql_alpha;
-  std::optional<std::int64_t> target_update_every;
 };
 
 // The "run" member of run.json.
@@ -38,7 +34,7 @@ struct RecordedRun {
 };
 
 // Reads DIR/run.json for --resume DIR. Throws std::runtime_error naming the file and the member
-// that is missing or wrong, and refusing an algorithm whose runs cannot be resumed yet.
+// that is missing or wrong, or an algorithm the registry does not know.
 RecordedRun read_run_record(const std::filesystem::path& dir);
 
 }  // namespace gladius::cli

@@ -3,6 +3,7 @@ set(gladius_cli_sources
   cli/cli_parsing.cpp
   cli/csv_matrix.cpp
   cli/train_command.cpp
+  cli/training_loop.cpp
   cli/q_command.cpp
   cli/tabular_command.cpp
   cli/eval_command.cpp
@@ -24,6 +25,7 @@ set(gladius_cli_sources
   cli/metrics_resume.cpp
   cli/divergence_check.cpp
   cli/run_record.cpp
+  cli/run_checkpoint.cpp
 )
 
 # The plot script of `gladius reproduce`, kept as a Python file and compiled into the driver as

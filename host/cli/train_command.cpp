@@ -36,30 +36,28 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 
 #include "gladius/backend.hpp"
 #include "gladius/checkpoint.hpp"
-#include "gladius/cql_trainer.hpp"
 #include "gladius/dataset.hpp"
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
 #include "gladius/off_gladius_presets.hpp"
-#include "gladius/off_gladius_trainer.hpp"
-#include "gladius/optidice_trainer.hpp"
+#include "gladius/trainer.hpp"
 #include "host/cli/checkpoint_schedule.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/divergence_check.hpp"
 #include "host/cli/metrics_resume.hpp"
 #include "host/cli/number_options.hpp"
 #include "host/cli/replica_evaluation.hpp"
+#include "host/cli/run_checkpoint.hpp"
 #include "host/cli/run_folder.hpp"
 #include "host/cli/run_record.hpp"
 #include "host/cli/stop_signal.hpp"
-#include "host/cli/trainer_lifecycle.hpp"
-#include "host/core/algo_defaults.hpp"
+#include "host/cli/training_loop.hpp"
+#include "host/core/algorithm_registry.hpp"
 #include "host/core/atomic_file.hpp"
-#include "host/core/config_json.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -81,7 +79,7 @@ struct TrainOptions {
   std::optional<float> gamma, schedule_c2;
   std::optional<std::uint64_t> seed;
   bool force = false;
-  // The run's life: checkpoints (every 0: a tenth of the run) and --resume.
+  // The run's life: checkpoints (checkpoint_every unset: default_checkpoint_every) and --resume.
   std::optional<std::int64_t> checkpoint_every;
   double checkpoint_minutes = 10;
   int keep_checkpoints = 3;
@@ -123,11 +121,18 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
   return l;
 }
 
-OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta) {
-  OffGladiusConfig c = algo_common_defaults(o.algo, meta.env_id);
+// The run's settings, in layers: the algorithm's defaults for the environment, the preset,
+// --config, the flags, the replica grid, then the algorithm's own flags. The middle layers work
+// on one OffGladiusConfig, because the config file and the flags hold Off-GLADIUS's keys beside
+// the shared ones; a baseline then takes its shared part.
+AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& meta) {
+  AlgoConfig config = default_algo_config(algo, meta.env_id);
+  OffGladiusConfig c =
+      std::get<OffGladiusConfig>(default_algo_config(Algo::kOffGladius, meta.env_id));
+  static_cast<TrainerConfig&>(c) = common_config(config);
   const OffGladiusPreset preset = parse_off_gladius_preset(o.preset);
   if (preset != OffGladiusPreset::kPaper) {
-    if (o.algo != "off-gladius") {
+    if (algo != Algo::kOffGladius) {
       throw std::invalid_argument("--preset " + o.preset +
                                   " is an Off-GLADIUS setting; it needs "
                                   "--algo off-gladius");
@@ -136,12 +141,10 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
     std::cout << "using the " << o.preset << " preset\n";
   }
   if (is_paper_env(meta.env_id)) {
-    if (o.algo == "cql") {
-      std::cout << "using the CQL defaults for " << meta.env_id << "\n";
-    } else if (o.algo == "optidice") {
-      std::cout << "using the OptiDICE defaults for " << meta.env_id << "\n";
-    } else {
+    if (algo == Algo::kOffGladius) {
       std::cout << "using the paper's " << meta.env_id << " defaults (Appendix B.2)\n";
+    } else {
+      std::cout << "using the " << algo_title(algo) << " defaults for " << meta.env_id << "\n";
     }
   }
   if (!o.config.empty()) c = load_config_toml(o.config, c);
@@ -158,7 +161,7 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
   // The replica grid: every combination of seeds x lr_q x lr_xi x lambda x the stabilisers.
   const ReplicaConfig base = c.replicas.front();
   const StabiliserLists stab = parse_stabilisers(o, base);
-  if (stab.any && o.algo != "off-gladius") {
+  if (stab.any && algo != Algo::kOffGladius) {
     throw std::invalid_argument(
         "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay, --lr-decay and "
         "--init-bias are Off-GLADIUS options; they need --algo off-gladius");
@@ -213,7 +216,20 @@ OffGladiusConfig build_config(const TrainOptions& o, const MinariMetadata& meta)
     c.replicas = std::move(replicas);
   }
   c.validate();
-  return c;
+  if (auto* gladius = std::get_if<OffGladiusConfig>(&config)) {
+    *gladius = c;
+  } else {
+    common_config(config) = c;
+  }
+  if (auto* cql = std::get_if<CqlConfig>(&config)) {
+    if (o.cql_alpha) cql->alpha = *o.cql_alpha;
+    if (o.target_update_every) cql->target_update_every = *o.target_update_every;
+  }
+  if (auto* optidice = std::get_if<OptiDiceConfig>(&config)) {
+    if (o.optidice_alpha) optidice->alpha = *o.optidice_alpha;
+  }
+  validate(config);
+  return config;
 }
 
 // Takes the run folder: its lock, then no temporaries of a killed write, then no earlier run
@@ -275,7 +291,7 @@ class MetricsLog {
   }
   // `probe` is set for Off-GLADIUS only; the baselines leave its columns and the loss
   // diagnostics empty.
-  void write(const TrainingMetrics& m, const OffGladiusConfig& c, double it_per_s, double elapsed,
+  void write(const TrainingMetrics& m, const TrainerConfig& c, double it_per_s, double elapsed,
              const EvalRow& eval, const std::optional<ProbeDiagnostics>& probe) {
     for (std::size_t r = 0; r < c.replicas.size(); ++r) {
       const ReplicaConfig& rc = c.replicas[r];
@@ -392,12 +408,10 @@ void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMeta
   parse_q_policy_kind(o.eval_policy);
 }
 
-template <class Trainer>
-EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer& trainer,
-                          const OffGladiusConfig& config) {
+EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer& trainer) {
   EvalRow row;
   for (const EvaluationSummary& s :
-       cli::evaluate_replicas(backend, trainer, config, o.env, parse_q_policy_kind(o.eval_policy),
+       cli::evaluate_replicas(backend, trainer, o.env, parse_q_policy_kind(o.eval_policy),
                               o.eval_episodes, o.eval_seed)) {
     row.push_back(EvalResult{s.mean, s.std});
   }
@@ -407,125 +421,110 @@ EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer
 // Where a run starts: a fresh one at iteration 0, a resumed one at its checkpoint.
 struct RunStart {
   std::optional<Checkpoint> checkpoint;  // set on --resume
-  double elapsed_s = 0;                  // the elapsed_s the interrupted run had reached
+  std::filesystem::path checkpoint_file;
+  double elapsed_s = 0;  // the elapsed_s the interrupted run had reached
 };
 
-// Trains to config.iterations, logging every log_every (and evaluating every eval_every with
-// --env) iterations, writing checkpoints on the schedule, on a stop signal and at the end.
-// Written once for every trainer.
-template <class Trainer>
-void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer,
-                   const OffGladiusConfig& config, const fs::path& out, const Dataset& data,
-                   const RunStart& run_start) {
+// Trains to the config's iterations in chunks that end at every log, evaluation and checkpoint
+// point (the one training loop, DESIGN.md section 2.3): a log point (and the last iteration)
+// reads and logs the metrics, an evaluation point evaluates with --env as well, and a
+// checkpoint is written on the schedule, on a stop signal and at the end (section 13). A
+// checkpoint between log points keeps the metric sums not read yet, so the next logged row is
+// the one an uninterrupted run writes.
+void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, const fs::path& out,
+                   const Dataset& data, const RunStart& run_start) {
+  const TrainerConfig& config = trainer.common_config();
   const bool evaluate = !o.env.empty();
-  const std::string hint = o.algo == "cql"        ? "lower --lr-q or --cql-alpha"
-                           : o.algo == "optidice" ? "lower --lr-q / --lr-xi"
-                                                  : "lower --lr-q / --lr-xi or raise --lambda";
-  if (run_start.checkpoint) restore_trainer(trainer, *run_start.checkpoint, o.algo);
+  const std::string hint(divergence_hint(trainer.algo()));
   MetricsLog log(out / ("metrics." + o.metrics_format), o.metrics_format == "jsonl",
                  data.num_actions, run_start.checkpoint.has_value());
   const CheckpointPolicy policy{
-      o.checkpoint_every.value_or(default_checkpoint_every(config.iterations)),
+      o.checkpoint_every.value_or(default_checkpoint_every(config.iterations, config.log_every)),
       o.checkpoint_minutes * 60.0, o.keep_checkpoints};
   const CheckpointSchedule schedule(policy);
   constexpr int kProbeRows = 512;
   const std::vector<float> probe_obs = probe_states(data, kProbeRows);
   const auto start = std::chrono::steady_clock::now();
-  auto last = start;
+  auto last = start;  // the end of the last stop's work: what follows is training
   auto last_checkpoint = start;
-  auto next_multiple = [](std::int64_t at, std::int64_t every) { return (at / every + 1) * every; };
-  while (trainer.iteration() < config.iterations) {
-    // Chunks end on log and evaluation iterations alike, so evaluations land exactly there.
-    const std::int64_t previous = trainer.iteration();
-    std::int64_t stop = std::min(next_multiple(previous, config.log_every), config.iterations);
-    if (evaluate) stop = std::min(stop, next_multiple(previous, o.eval_every));
-    const std::int64_t chunk = stop - previous;
-    trainer.train(chunk);
-    const TrainingMetrics m = trainer.read_metrics();  // waits for the device
-    const auto now = std::chrono::steady_clock::now();
-    const double seconds = std::chrono::duration<double>(now - last).count();
-    const double elapsed = run_start.elapsed_s + std::chrono::duration<double>(now - start).count();
-    last = now;
-    const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
-    EvalRow eval(config.replicas.size());
-    if (evaluate && m.iteration % o.eval_every == 0) {
-      eval = evaluate_replicas(o, backend, trainer, config);
-      last = std::chrono::steady_clock::now();  // it/s counts training, not evaluation
-    }
-    std::optional<ProbeDiagnostics> probe;
-    if constexpr (std::is_same_v<Trainer, OffGladiusTrainer>) {
-      probe = trainer.probe(probe_obs, kProbeRows);
-      last = std::chrono::steady_clock::now();  // nor the probe
-    }
-    try {
-      log.write(m, config, it_per_s, elapsed, eval, probe);
-    } catch (const std::runtime_error& e) {
-      // The run stops: the folder keeps its last checkpoint, from which it can continue.
-      throw std::runtime_error(std::string(e.what()) + " at iteration " +
-                               std::to_string(m.iteration) + "; " + last_checkpoint_text(out, "") +
-                               (list_checkpoints(out).empty()
-                                    ? ""
-                                    : "; once the disk has room, continue with gladius train "
-                                      "--resume " +
-                                          out.string()));
-    }
-    std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
-              << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
-    if (eval[0]) {
-      std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
-                << o.eval_policy << ", " << o.eval_episodes << " episodes)";
-    }
-    std::cout << "\n";
-    if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
-      throw std::runtime_error(
-          "training diverged " +
-          (previous + 1 == m.iteration ? "at iteration " + std::to_string(m.iteration)
-                                       : "in iterations " + std::to_string(previous + 1) + " to " +
-                                             std::to_string(m.iteration)) +
-          ": " + *bad + " (non-finite); " + last_checkpoint_text(out, "good ") + "; " + hint);
+  // it/s of a logged row: the iterations since the previous row over the time spent training
+  // them, without the checkpoints, evaluations and probes between.
+  std::int64_t logged_iteration = trainer.iteration();
+  double training_seconds = 0;
+  std::vector<std::int64_t> stops = {config.log_every, policy.every};
+  if (evaluate) stops.push_back(o.eval_every);
+  run_training_loop(trainer, config.iterations, stops, [&](std::int64_t chunk) {
+    const std::int64_t iteration = trainer.iteration();
+    const std::int64_t previous = iteration - chunk;
+    const bool done = iteration >= config.iterations;
+    const bool eval_point = evaluate && iteration % o.eval_every == 0;
+    const bool log_point = done || eval_point || iteration % config.log_every == 0;
+    if (log_point) {
+      const TrainingMetrics m = trainer.read_metrics();  // waits for the device
+      const auto now = std::chrono::steady_clock::now();
+      training_seconds += std::chrono::duration<double>(now - last).count();
+      const double elapsed =
+          run_start.elapsed_s + std::chrono::duration<double>(now - start).count();
+      const std::int64_t logged = iteration - logged_iteration;
+      const double it_per_s =
+          training_seconds > 0 ? static_cast<double>(logged) / training_seconds : 0.0;
+      EvalRow eval(config.replicas.size());
+      if (eval_point) eval = evaluate_replicas(o, backend, trainer);
+      const std::optional<ProbeDiagnostics> probe = trainer.probe(probe_obs, kProbeRows);
+      try {
+        log.write(m, config, it_per_s, elapsed, eval, probe);
+      } catch (const std::runtime_error& e) {
+        // The run stops: the folder keeps its last checkpoint, from which it can continue.
+        throw std::runtime_error(std::string(e.what()) + " at iteration " +
+                                 std::to_string(m.iteration) + "; " +
+                                 last_checkpoint_text(out, "") +
+                                 (list_checkpoints(out).empty()
+                                      ? ""
+                                      : "; once the disk has room, continue with gladius train "
+                                        "--resume " +
+                                            out.string()));
+      }
+      std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
+                << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
+      if (eval[0]) {
+        std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
+                  << o.eval_policy << ", " << o.eval_episodes << " episodes)";
+      }
+      std::cout << "\n";
+      if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
+        throw std::runtime_error("training diverged " +
+                                 (logged_iteration + 1 == m.iteration
+                                      ? "at iteration " + std::to_string(m.iteration)
+                                      : "in iterations " + std::to_string(logged_iteration + 1) +
+                                            " to " + std::to_string(m.iteration)) +
+                                 ": " + *bad + " (non-finite); " +
+                                 last_checkpoint_text(out, "good ") + "; " + hint);
+      }
+      logged_iteration = iteration;
+      training_seconds = 0;
+    } else {
+      backend.synchronize();  // the chunk's time, not the checkpoint's wait for the device
+      training_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - last).count();
     }
     const int stop_signal = StopSignalScope::requested();
-    const bool done = trainer.iteration() >= config.iterations;
     const double since_checkpoint =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count();
-    if (!done && (stop_signal != 0 || schedule.due(previous, m.iteration, since_checkpoint))) {
-      const fs::path file = write_checkpoint(trainer, out, policy.keep, hint);
+    if (!done && (stop_signal != 0 || schedule.due(previous, iteration, since_checkpoint))) {
+      const fs::path file = write_checkpoint(trainer, out, policy.keep);
       last_checkpoint = std::chrono::steady_clock::now();
-      last = last_checkpoint;  // it/s counts training, not the checkpoint
       std::cout << "wrote " << file.string() << "\n";
     }
     if (!done && stop_signal != 0) {
-      throw StoppedBySignal(stop_signal,
-                            std::string("stopped by ") + strsignal(stop_signal) + " at iteration " +
-                                std::to_string(trainer.iteration()) + " of " +
-                                std::to_string(config.iterations) +
-                                "; continue with: gladius train --resume " + out.string());
+      throw StoppedBySignal(
+          stop_signal, std::string("stopped by ") + strsignal(stop_signal) + " at iteration " +
+                           std::to_string(iteration) + " of " + std::to_string(config.iterations) +
+                           "; continue with: gladius train --resume " + out.string());
     }
-  }
-  const fs::path file = write_checkpoint(trainer, out, policy.keep, hint);
+    last = std::chrono::steady_clock::now();
+  });
+  const fs::path file = write_checkpoint(trainer, out, policy.keep);
   std::cout << "wrote " << file.string() << "\n";
-}
-
-// The OptiDICE settings of this run: per-environment defaults, then flags.
-OptiDiceConfig build_optidice_config(const TrainOptions& o, const MinariMetadata& meta,
-                                     const OffGladiusConfig& common) {
-  OptiDiceConfig c =
-      is_paper_env(meta.env_id) ? OptiDiceConfig::paper_defaults(meta.env_id) : OptiDiceConfig{};
-  c.common = common;
-  if (o.optidice_alpha) c.alpha = *o.optidice_alpha;
-  c.validate();
-  return c;
-}
-
-// The CQL settings of this run: per-environment defaults, then flags.
-CqlConfig build_cql_config(const TrainOptions& o, const MinariMetadata& meta,
-                           const OffGladiusConfig& common) {
-  CqlConfig c = is_paper_env(meta.env_id) ? CqlConfig::paper_defaults(meta.env_id) : CqlConfig{};
-  c.common = common;
-  if (o.cql_alpha) c.alpha = *o.cql_alpha;
-  if (o.target_update_every) c.target_update_every = *o.target_update_every;
-  c.validate();
-  return c;
 }
 
 // What run.json records for --resume (host/cli/run_record.hpp), and back.
@@ -560,8 +559,6 @@ TrainOptions options_of_run(const RunOptions& r, const std::string& dir) {
   o.checkpoint_every = r.checkpoint_every;
   o.checkpoint_minutes = r.checkpoint_minutes;
   o.keep_checkpoints = r.keep_checkpoints;
-  o.cql_alpha = r.cql_alpha;
-  o.target_update_every = r.target_update_every;
   o.out = dir;
   o.resume = dir;
   return o;
@@ -577,6 +574,44 @@ void check_lifecycle_options(const TrainOptions& o) {
   if (o.keep_checkpoints < 0) {
     throw std::invalid_argument("--keep-checkpoints must be 0 (keep all) or more");
   }
+}
+
+// The settings of the run that --resume continues: run.json's, which its latest checkpoint must
+// hold too, on the dataset it trained on, not yet complete.
+AlgoConfig resumed_config(const TrainOptions& o, const nlohmann::json& record,
+                          const RunStart& run_start, const Dataset& data) {
+  const Checkpoint& checkpoint = *run_start.checkpoint;
+  const std::string what = "--resume " + o.resume + ": ";
+  AlgoConfig config;
+  try {
+    const auto settings = record.find("algo_settings");
+    config = algo_config_from_json(parse_algo(o.algo), record.at("config"),
+                                   settings == record.end() ? nullptr : &*settings);
+    validate(config);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(what + (fs::path(o.resume) / "run.json").string() + ": " + e.what() +
+                             "; the run cannot be resumed");
+  }
+  const AlgoConfigJson recorded = algo_config_to_json(config);
+  const AlgoConfigJson saved = algo_config_to_json(checkpoint.config);
+  if (checkpoint.algo() != algo_of(config) || saved.config != recorded.config ||
+      saved.settings != recorded.settings) {
+    throw std::runtime_error(what + "its latest checkpoint " + run_start.checkpoint_file.string() +
+                             " holds other settings than run.json");
+  }
+  if (record.value("transitions", std::int64_t{-1}) != static_cast<std::int64_t>(data.size()) ||
+      record.value("obs_dim", 0) != data.obs_dim ||
+      record.value("num_actions", 0) != data.num_actions) {
+    throw std::runtime_error(what + "the dataset " + o.dataset +
+                             " is not the one the run trained on (its size or shape differs)");
+  }
+  const std::int64_t iterations = common_config(config).iterations;
+  if (checkpoint.iteration() >= iterations) {
+    throw std::runtime_error(what + "the run is complete (iteration " +
+                             std::to_string(checkpoint.iteration()) + " of " +
+                             std::to_string(iterations) + "); nothing to continue");
+  }
+  return config;
 }
 
 void run_train(const TrainOptions& given) {
@@ -595,12 +630,14 @@ void run_train(const TrainOptions& given) {
     RecordedRun recorded = read_run_record(dir);
     o = options_of_run(recorded.options, given.resume);
     resumed_record = std::move(recorded.record);
-    if (list_checkpoints(dir).empty()) {
+    const std::vector<fs::path> checkpoints = list_checkpoints(dir);
+    if (checkpoints.empty()) {
       throw std::runtime_error("--resume " + given.resume +
                                ": the run wrote no checkpoint before it stopped, so there is "
                                "nothing to continue; start it again with --force");
     }
-    run_start.checkpoint = load_checkpoint(list_checkpoints(dir).back());
+    run_start.checkpoint_file = checkpoints.back();
+    run_start.checkpoint = load_checkpoint(run_start.checkpoint_file);
   }
   if (o.metrics_format != "csv" && o.metrics_format != "jsonl") {
     throw std::invalid_argument("--metrics-format must be csv or jsonl");
@@ -617,62 +654,45 @@ void run_train(const TrainOptions& given) {
     std::cout << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
               << " to evaluate the policy every --eval-every iterations\n";
   }
-  if (o.algo != "cql" && (o.cql_alpha || o.target_update_every)) {
+  const Algo algo = parse_algo(o.algo);
+  if (algo != Algo::kCql && (o.cql_alpha || o.target_update_every)) {
     throw std::invalid_argument("--cql-alpha and --target-update-every need --algo cql");
   }
-  if (o.algo != "optidice" && o.optidice_alpha) {
+  if (algo != Algo::kOptiDice && o.optidice_alpha) {
     throw std::invalid_argument("--optidice-alpha needs --algo optidice");
   }
-  OffGladiusConfig config;
-  if (resume) {
-    // The run's own settings; its checkpoint must be of the same run and dataset.
-    const Checkpoint& checkpoint = *run_start.checkpoint;
-    const std::string what = "--resume " + o.resume + ": ";
-    config = config_from_json(resumed_record.at("config"));
-    config.validate();
-    if (config_to_json(checkpoint.config) != config_to_json(config) || checkpoint.algo != o.algo) {
-      throw std::runtime_error(what + "its latest checkpoint holds other settings than run.json");
-    }
-    if (resumed_record.value("transitions", std::int64_t{-1}) !=
-            static_cast<std::int64_t>(data.size()) ||
-        resumed_record.value("obs_dim", 0) != data.obs_dim ||
-        resumed_record.value("num_actions", 0) != data.num_actions) {
-      throw std::runtime_error(what + "the dataset " + o.dataset +
-                               " is not the one the run trained on (its size or shape differs)");
-    }
-    if (checkpoint.iteration >= config.iterations) {
-      throw std::runtime_error(what + "the run is complete (iteration " +
-                               std::to_string(checkpoint.iteration) + " of " +
-                               std::to_string(config.iterations) + "); nothing to continue");
-    }
-  } else {
-    config = build_config(o, meta);
-  }
+  const AlgoConfig config =
+      resume ? resumed_config(o, resumed_record, run_start, data) : build_config(o, algo, meta);
   const fs::path out = o.out;
   if (!resume) lock = prepare_out_dir(out, o.force, false);
   std::unique_ptr<Backend> backend = make_backend(o.backend);
 
-  const bool cql = o.algo == "cql";
-  const CqlConfig cql_config = cql ? build_cql_config(o, meta, config) : CqlConfig{};
-  const bool optidice = o.algo == "optidice";
-  const OptiDiceConfig optidice_config =
-      optidice ? build_optidice_config(o, meta, config) : OptiDiceConfig{};
-
-  const CheckpointPolicy policy{
-      o.checkpoint_every.value_or(default_checkpoint_every(config.iterations)),
-      o.checkpoint_minutes * 60.0, o.keep_checkpoints};
-  o.checkpoint_every = policy.every;
+  const std::unique_ptr<Trainer> trainer = make_trainer(*backend, data, config);
+  if (resume) {
+    // The same config and dataset (resumed_config): the trainer continues as the saved one
+    // would have. Restored before the metrics file is cut back, so a refusal leaves it whole.
+    try {
+      restore_checkpoint(*trainer, *run_start.checkpoint);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error("--resume " + o.resume + ": " + run_start.checkpoint_file.string() +
+                               ": " + e.what());
+    }
+  }
+  const std::int64_t iterations = common_config(config).iterations;
   if (resume) {
     const fs::path metrics = out / ("metrics." + o.metrics_format);
+    const std::int64_t from = run_start.checkpoint->iteration();
     const MetricsResumePoint point = truncate_metrics_after(
-        metrics, o.metrics_format == "jsonl", MetricsLog::csv_header(data.num_actions),
-        run_start.checkpoint->iteration);
+        metrics, o.metrics_format == "jsonl", MetricsLog::csv_header(data.num_actions), from);
     run_start.elapsed_s = point.elapsed_s;
-    std::cout << "resuming " << out.string() << " from iteration "
-              << run_start.checkpoint->iteration << " of " << config.iterations << " ("
-              << point.rows_dropped << " metrics row" << (point.rows_dropped == 1 ? "" : "s")
-              << " after the checkpoint dropped)\n";
+    std::cout << "resuming " << out.string() << " from iteration " << from << " of " << iterations
+              << " (" << point.rows_dropped << " metrics row"
+              << (point.rows_dropped == 1 ? "" : "s") << " after the checkpoint dropped)\n";
   } else {
+    // run.json records the period in iterations, so a resumed run keeps the same schedule.
+    o.checkpoint_every = o.checkpoint_every.value_or(
+        default_checkpoint_every(iterations, common_config(config).log_every));
+    const AlgoConfigJson settings = algo_config_to_json(config);
     nlohmann::json record = {{"algo", o.algo},
                              {"preset", o.preset},
                              {"dataset", o.dataset},
@@ -681,41 +701,28 @@ void run_train(const TrainOptions& given) {
                              {"obs_dim", data.obs_dim},
                              {"num_actions", data.num_actions},
                              {"backend", backend->name()},
-                             {"config", config_to_json(config)},
+                             {"config", settings.config},
                              {"run", run_options_json(recorded_options(o))}};
-    if (cql) {
-      record["cql"] = {{"alpha", cql_config.alpha},
-                       {"target_update_every", cql_config.target_update_every},
+    if (!settings.settings.empty()) record["algo_settings"] = settings.settings;
+    if (const auto* cql = std::get_if<CqlConfig>(&config)) {
+      record["cql"] = {{"alpha", cql->alpha},
+                       {"target_update_every", cql->target_update_every},
                        {"td_loss", "huber"}};
     }
-    if (optidice) {
-      record["optidice"] = {{"alpha", optidice_config.alpha},
-                            {"f", "soft-chi2"},
-                            {"policy_extraction", "weighted-bc"}};
+    if (const auto* optidice = std::get_if<OptiDiceConfig>(&config)) {
+      record["optidice"] = {
+          {"alpha", optidice->alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
     }
     write_file_atomically(out / "run.json", record.dump(2) + "\n");
   }
+
   // From here a stop signal ends the run with a checkpoint.
   const StopSignalScope stop_signals;
-
-  auto announce = [&](const char* name, const MlpLayout& layout) {
-    std::cout << "training " << name << " on " << data.size() << " transitions ("
-              << layout.spec().describe() << ", " << config.replicas.size() << " replica"
-              << (config.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
-  };
-  if (cql) {
-    CqlTrainer trainer(*backend, data, cql_config);
-    announce("CQL", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data, run_start);
-  } else if (optidice) {
-    OptiDiceTrainer trainer(*backend, data, optidice_config);
-    announce("OptiDICE", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data, run_start);
-  } else {
-    OffGladiusTrainer trainer(*backend, data, config);
-    announce("Off-GLADIUS", trainer.q_layout());
-    train_and_log(o, *backend, trainer, config, out, data, run_start);
-  }
+  const TrainerConfig& common = trainer->common_config();
+  std::cout << "training " << algo_title(algo) << " on " << data.size() << " transitions ("
+            << trainer->q_layout().spec().describe() << ", " << common.replicas.size() << " replica"
+            << (common.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
+  train_and_log(o, *backend, *trainer, out, data, run_start);
 }
 
 // --resume DIR takes every setting from DIR/run.json; a flag beside it would be silently
@@ -736,8 +743,10 @@ void register_train_command(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* cmd =
       app.add_subcommand("train", "Train Off-GLADIUS (or a baseline) on an offline dataset");
-  cmd->add_option("--algo", o->algo, "off-gladius (default), cql or optidice")
-      ->check(CLI::IsMember({"off-gladius", "cql", "optidice"}));
+  std::vector<std::string> algo_names;
+  for (Algo a : all_algos()) algo_names.emplace_back(algo_name(a));
+  cmd->add_option("--algo", o->algo, algo_choices() + " (default off-gladius)")
+      ->check(CLI::IsMember(algo_names));
   add_number_option(cmd, "--optidice-alpha", o->optidice_alpha,
                     "OptiDICE: weight of the soft-chi^2 regulariser (default 1)");
   add_number_option(cmd, "--cql-alpha", o->cql_alpha,
@@ -753,7 +762,8 @@ void register_train_command(CLI::App& app) {
                   "Continue the run in this folder from its latest checkpoint, with the settings "
                   "of its run.json (no other option)");
   add_number_option(cmd, "--checkpoint-every", o->checkpoint_every,
-                    "Iterations between checkpoints (default: a tenth of the run)");
+                    "Iterations between checkpoints (default: a tenth of the run, in whole log "
+                    "intervals)");
   add_number_option(cmd, "--checkpoint-minutes", o->checkpoint_minutes,
                     "Minutes of wall time after which a checkpoint is written anyway (default 10)");
   add_number_option(cmd, "--keep-checkpoints", o->keep_checkpoints,

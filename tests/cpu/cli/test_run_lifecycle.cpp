@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "gladius/checkpoint.hpp"
+#include "gladius/loss_metrics.hpp"
 #include "tests/cpu/cli/cli_runner.hpp"
 
 extern char** environ;
@@ -331,19 +332,24 @@ TEST_F(RunLifecycle, ForceRemovesTheEarlierRunsFiles) {
   // Only the new run's checkpoint, so `q` reads this run and not the older one at 30.
   EXPECT_EQ(checkpoint_names(out), std::vector<std::string>{"checkpoint-5.gckpt"});
   EXPECT_EQ(last_logged_iteration(out / "metrics.csv"), 5);
-  EXPECT_EQ(load_checkpoint(resolve_checkpoint(out)).iteration, 5);
+  EXPECT_EQ(load_checkpoint(resolve_checkpoint(out)).iteration(), 5);
   EXPECT_TRUE(fs::exists(out / "notes.txt"));
 }
 
 TEST_F(RunLifecycle, CheckpointsFollowTheScheduleAndTheLatestAreKept) {
-  // Every 25 iterations, at the first chunk end (log point) past each multiple; keep 2.
+  // Every 25 iterations, at each multiple itself, between two log points too; keep 2.
   const fs::path a = dir() / "a";
   ASSERT_EQ(run(small_train(a) + "--iters 100 --log-every 10 --checkpoint-every 25 "
                                  "--keep-checkpoints 2")
                 .exit_code,
             0);
   EXPECT_EQ(checkpoint_names(a),
-            (std::vector<std::string>{"checkpoint-100.gckpt", "checkpoint-80.gckpt"}));
+            (std::vector<std::string>{"checkpoint-100.gckpt", "checkpoint-75.gckpt"}));
+  EXPECT_EQ(last_logged_iteration(a / "metrics.csv"), 100);
+  // Checkpoint 75 holds the metric sums of iterations 71 to 75, not read yet.
+  const std::vector<float> sums = load_checkpoint(a / "checkpoint-75.gckpt").state.metric_sums;
+  ASSERT_FALSE(sums.empty());
+  EXPECT_NE(sums[kDescentSteps], 0.0f);
   // The default: a tenth of the run, the last 3 kept.
   const fs::path b = dir() / "b";
   ASSERT_EQ(run(small_train(b) + "--iters 100 --log-every 10").exit_code, 0);
@@ -386,7 +392,7 @@ TEST_F(RunLifecycle, SigtermAndSigintStopWithACheckpoint) {
     EXPECT_GE(logged, 300);
     EXPECT_LT(logged, 3000);
     ASSERT_TRUE(fs::exists(out / ("checkpoint-" + std::to_string(logged) + ".gckpt")));
-    EXPECT_EQ(load_checkpoint(resolve_checkpoint(out)).iteration, logged);
+    EXPECT_EQ(load_checkpoint(resolve_checkpoint(out)).iteration(), logged);
     EXPECT_FALSE(fs::exists(out / "gladius.lock"));
   }
 }
@@ -396,6 +402,7 @@ TEST_F(RunLifecycle, TheSameSignalTwiceStopsAtOnce) {
   const fs::path out = dir() / "run";
   std::vector<std::string> args = long_train(out);
   *std::find(args.begin(), args.end(), "--log-every") = "--checkpoint-minutes";  // 20 minutes
+  *(std::find(args.begin(), args.end(), "--checkpoint-every") + 1) = "3000";
   args.insert(args.end(), {"--log-every", "3000"});
   Gladius child(args, dir() / "child.stdout", dir() / "child.stderr");
   ASSERT_GT(child.pid(), 0);
@@ -433,7 +440,7 @@ TEST_F(RunLifecycle, ResumeEqualsTheUninterruptedRunBitForBit) {
     SCOPED_TRACE(signal);
     const fs::path out = dir() / ("cut" + std::to_string(signal));
     interrupt(long_train(out), out, signal == SIGTERM ? 700 : 1300, signal);
-    const std::int64_t resumed_from = load_checkpoint(resolve_checkpoint(out)).iteration;
+    const std::int64_t resumed_from = load_checkpoint(resolve_checkpoint(out)).iteration();
     EXPECT_GT(resumed_from, 0);
     EXPECT_LT(resumed_from, 3000);
     // A write cut off mid-line, as a kill during a metrics write leaves.
@@ -483,6 +490,67 @@ TEST_F(RunLifecycle, CqlResumesBitForBit) {
             metrics_without_timing(whole / "metrics.csv"));
 }
 
+TEST_F(RunLifecycle, OptiDiceResumesBitForBit) {
+  // Checkpoints every 250 iterations and logs every 20: most checkpoints fall between two log
+  // points, holding metric sums not read yet.
+  auto args = [&](const fs::path& out) {
+    return std::vector<std::string>{"train",
+                                    "--algo",
+                                    "optidice",
+                                    "--dataset",
+                                    data_.string(),
+                                    "--out",
+                                    out.string(),
+                                    "--hidden",
+                                    "32,32",
+                                    "--batch",
+                                    "128",
+                                    "--iters",
+                                    "3000",
+                                    "--log-every",
+                                    "20",
+                                    "--checkpoint-every",
+                                    "250",
+                                    "--keep-checkpoints",
+                                    "0",
+                                    "--seeds",
+                                    "2"};
+  };
+  const fs::path whole = dir() / "whole", cut = dir() / "cut", between = dir() / "between";
+  {
+    Gladius child(args(whole), dir() / "whole.stdout", dir() / "whole.stderr");
+    ASSERT_EQ(child.wait(), 0) << read_text(dir() / "whole.stderr");
+  }
+  // Stopped by SIGTERM, at the end of whichever chunk it lands in.
+  interrupt(args(cut), cut, 500, SIGTERM);
+  CliResult r = run("train --resume " + quoted(cut));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_text(cut / "checkpoint-3000.gckpt"), read_text(whole / "checkpoint-3000.gckpt"));
+  EXPECT_EQ(metrics_without_timing(cut / "metrics.csv"),
+            metrics_without_timing(whole / "metrics.csv"));
+
+  // The folder a run killed after iteration 760 leaves: checkpoint 750 (between the rows of 740
+  // and 760) the latest, the metrics running beyond it.
+  fs::create_directories(between);
+  for (const char* name : {"run.json", "metrics.csv"}) fs::copy_file(whole / name, between / name);
+  for (const std::string& name : checkpoint_names(whole)) {
+    const std::int64_t iteration = load_checkpoint(whole / name).iteration();
+    if (iteration <= 750) fs::copy_file(whole / name, between / name);
+  }
+  const Checkpoint latest = load_checkpoint(resolve_checkpoint(between));
+  ASSERT_EQ(latest.iteration(), 750);
+  ASSERT_EQ(latest.state.metric_sums.size(), 2u * kNumMetrics);
+  EXPECT_NE(latest.state.metric_sums[kDescentSteps], 0.0f) << "no metric sums to carry over";
+  r = run("train --resume " + quoted(between));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("from iteration 750 of 3000"));
+  EXPECT_EQ(read_text(between / "checkpoint-3000.gckpt"),
+            read_text(whole / "checkpoint-3000.gckpt"));
+  EXPECT_EQ(metrics_without_timing(between / "metrics.csv"),
+            metrics_without_timing(whole / "metrics.csv"));
+  EXPECT_EQ(checkpoint_names(between), checkpoint_names(whole));
+}
+
 TEST_F(RunLifecycle, ResumeOfJsonlMetricsWithEvaluationEqualsTheUninterruptedRun) {
   // A CartPole dataset, so that the evaluation (its own random draws) runs too.
   const fs::path cartpole = dir() / "cartpole";
@@ -503,7 +571,7 @@ TEST_F(RunLifecycle, ResumeOfJsonlMetricsWithEvaluationEqualsTheUninterruptedRun
   // metrics running beyond it.
   fs::remove(cut / "checkpoint-200.gckpt");
   fs::remove(cut / "checkpoint-150.gckpt");
-  ASSERT_EQ(load_checkpoint(resolve_checkpoint(cut)).iteration, 100);
+  ASSERT_EQ(load_checkpoint(resolve_checkpoint(cut)).iteration(), 100);
   const CliResult r = run("train --resume " + quoted(cut));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("from iteration 100 of 200"));
@@ -543,17 +611,22 @@ TEST_F(RunLifecycle, ResumeRefusals) {
   r = run("train --resume " + quoted(out));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.err, HasSubstr("the run is complete"));
-  // An algorithm whose checkpoints cannot restore it.
-  const fs::path optidice = dir() / "optidice";
-  ASSERT_EQ(run("train --algo optidice --dataset " + quoted(data_) + " --out " + quoted(optidice) +
-                " --hidden 4 --batch 16 --iters 20 --log-every 10")
+  // A latest checkpoint of another run (other settings): refused, the metrics untouched.
+  const fs::path mixed = dir() / "mixed", other = dir() / "other";
+  ASSERT_EQ(run(small_train(mixed) + "--iters 40 --log-every 10 --checkpoint-every 10").exit_code,
+            0);
+  ASSERT_EQ(run(small_train(other) + "--iters 40 --log-every 10 --checkpoint-every 10 --lr-q 1e-3")
                 .exit_code,
             0);
-  fs::remove(optidice / "checkpoint-20.gckpt");
-  r = run("train --resume " + quoted(optidice));
+  fs::remove(mixed / "checkpoint-40.gckpt");
+  fs::copy_file(other / "checkpoint-30.gckpt", mixed / "checkpoint-30.gckpt",
+                fs::copy_options::overwrite_existing);
+  const std::string metrics = read_text(mixed / "metrics.csv");
+  r = run("train --resume " + quoted(mixed));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_EQ(r.err_lines(), 1) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("OptiDICE runs cannot be resumed"));
+  EXPECT_THAT(r.err, HasSubstr("checkpoint-30.gckpt holds other settings than run.json"));
+  EXPECT_EQ(read_text(mixed / "metrics.csv"), metrics);
   // A run stopped before its first checkpoint.
   const fs::path empty = dir() / "empty";
   ASSERT_EQ(run(small_train(empty) + "--iters 20 --log-every 10").exit_code, 0);

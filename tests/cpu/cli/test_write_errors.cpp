@@ -93,8 +93,8 @@ TEST_F(WriteErrors, AFailedMetricsWriteStopsTrainingKeepingTheLastCheckpoint) {
   EXPECT_THAT(r.err, HasSubstr("--resume " + out.string()));
   // Training stopped there: no checkpoint past the failure, the last one whole.
   const Checkpoint last = load_checkpoint(resolve_checkpoint(out));
-  EXPECT_GT(last.iteration, 0);
-  EXPECT_LT(last.iteration, 2000);
+  EXPECT_GT(last.iteration(), 0);
+  EXPECT_LT(last.iteration(), 2000);
   EXPECT_FALSE(fs::exists(out / "checkpoint-2000.gckpt"));
 
   // With room again, the run continues to the same bits as one that never failed.
