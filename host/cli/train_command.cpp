@@ -16,8 +16,15 @@
 // the w network's; descent_loss logs the nu loss, ascent_loss the w-network loss, mean_q the
 // mean nu(s); the checkpoint's "Q" network is the policy, so greedy evaluation takes the argmax
 // of its logits and softmax evaluation (lambda 1) samples the policy itself.
+//
+// The run's life (DESIGN.md section 13): DIR is locked while the run holds it; checkpoints are
+// written every --checkpoint-every iterations and --checkpoint-minutes of wall time, the last
+// --keep-checkpoints kept; SIGINT or SIGTERM stops at the end of the current chunk with a
+// checkpoint; --resume DIR continues from DIR's latest checkpoint, bit for bit.
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -37,10 +44,17 @@
 #include "gladius/evaluation.hpp"
 #include "gladius/off_gladius_presets.hpp"
 #include "gladius/trainer.hpp"
+#include "host/cli/checkpoint_schedule.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/divergence_check.hpp"
+#include "host/cli/metrics_resume.hpp"
 #include "host/cli/number_options.hpp"
 #include "host/cli/replica_evaluation.hpp"
+#include "host/cli/run_checkpoint.hpp"
+#include "host/cli/run_folder.hpp"
+#include "host/cli/run_record.hpp"
+#include "host/cli/stop_signal.hpp"
 #include "host/cli/training_loop.hpp"
 #include "host/core/algorithm_registry.hpp"
 #include "host/core/atomic_file.hpp"
@@ -65,6 +79,11 @@ struct TrainOptions {
   std::optional<float> gamma, schedule_c2;
   std::optional<std::uint64_t> seed;
   bool force = false;
+  // The run's life: checkpoints (checkpoint_every unset: default_checkpoint_every) and --resume.
+  std::optional<std::int64_t> checkpoint_every;
+  double checkpoint_minutes = 10;
+  int keep_checkpoints = 3;
+  std::string resume;
 };
 
 // The stabiliser flags, each a comma-separated list that joins the replica grid.
@@ -213,20 +232,23 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
   return config;
 }
 
-void prepare_out_dir(const fs::path& out, bool force) {
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec || !fs::is_directory(out)) {
-    throw std::runtime_error("--out " + out.string() + ": cannot create the run folder (" +
-                             ec.message() + ")");
-  }
-  for (const auto& entry : fs::directory_iterator(out)) {
-    const std::string name = entry.path().filename().string();
-    if (!force && (name.rfind("checkpoint-", 0) == 0 || name.rfind("metrics.", 0) == 0)) {
+// Takes the run folder: its lock, then no temporaries of a killed write, then no earlier run
+// (refused, or removed with --force) unless this run resumes it.
+std::unique_ptr<RunFolderLock> prepare_out_dir(const fs::path& out, bool force, bool resume) {
+  auto lock = std::make_unique<RunFolderLock>(out, resume ? "--resume" : "--out");
+  remove_stale_temporaries(out);
+  if (!resume && holds_train_run(out)) {
+    if (!force) {
       throw std::runtime_error("--out " + out.string() +
-                               " already holds a run; choose another folder or pass --force");
+                               " already holds a run; choose another folder, pass --force to "
+                               "replace it, or --resume " +
+                               out.string() + " to continue it");
     }
+    const std::size_t removed = remove_train_outputs(out);
+    std::cout << "--force: removed the " << removed << " files of the earlier run in "
+              << out.string() << "\n";
   }
+  return lock;
 }
 
 // Mean and std of one replica's evaluation returns; absent on rows without an evaluation.
@@ -245,17 +267,27 @@ std::string init_bias_text(const ReplicaConfig& r) {
 
 class MetricsLog {
  public:
-  // `num_actions` columns greedy_a<k> carry the probe's greedy-action shares.
-  MetricsLog(const fs::path& file, bool jsonl, int num_actions)
-      : jsonl_(jsonl), num_actions_(num_actions), out_(file, std::ios::trunc) {
-    if (!out_) throw std::runtime_error(file.string() + ": cannot open for writing");
-    if (!jsonl_) {
-      out_ << "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
-              "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,td_term,"
-              "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
-      for (int a = 0; a < num_actions_; ++a) out_ << "greedy_a" << a << ',';
-      out_ << "it_per_s,elapsed_s,eval_return,eval_std\n";
+  // `num_actions` columns greedy_a<k> carry the probe's greedy-action shares. `append`: a
+  // resumed run continues the file (truncate_metrics_after has cut it back to its checkpoint).
+  MetricsLog(const fs::path& file, bool jsonl, int num_actions, bool append)
+      : file_(file),
+        jsonl_(jsonl),
+        num_actions_(num_actions),
+        out_(file, append ? std::ios::app : std::ios::trunc) {
+    if (!out_) {
+      throw std::runtime_error(file.string() + ": cannot open for writing (" +
+                               std::strerror(errno) + ")");
     }
+    if (!jsonl_ && !append) out_ << csv_header(num_actions_);
+    check_written();
+  }
+  static std::string csv_header(int num_actions) {
+    std::string header =
+        "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
+        "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,td_term,"
+        "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
+    for (int a = 0; a < num_actions; ++a) header += "greedy_a" + std::to_string(a) + ',';
+    return header + "it_per_s,elapsed_s,eval_return,eval_std\n";
   }
   // `probe` is set for Off-GLADIUS only; the baselines leave its columns and the loss
   // diagnostics empty.
@@ -318,10 +350,23 @@ class MetricsLog {
         out_ << '\n';
       }
     }
-    out_.flush();
+    check_written();
   }
 
  private:
+  // A full disk or a lost file system stops the run: metrics that silently end mid-line would
+  // pass for a finished run (DESIGN.md section 13).
+  void check_written() {
+    errno = 0;
+    out_.flush();
+    if (!out_) {
+      const int error = errno;
+      throw std::runtime_error(file_.string() + ": write failed (" +
+                               (error != 0 ? std::strerror(error) : "stream error") + ")");
+    }
+  }
+
+  fs::path file_;
   bool jsonl_;
   int num_actions_;
   std::ofstream out_;
@@ -373,57 +418,231 @@ EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer
   return row;
 }
 
-// Trains to the config's iterations, logging every log_every (and evaluating every eval_every
-// with --env) iterations, then writes the checkpoint.
+// Where a run starts: a fresh one at iteration 0, a resumed one at its checkpoint.
+struct RunStart {
+  std::optional<Checkpoint> checkpoint;  // set on --resume
+  std::filesystem::path checkpoint_file;
+  double elapsed_s = 0;  // the elapsed_s the interrupted run had reached
+};
+
+// Trains to the config's iterations in chunks that end at every log, evaluation and checkpoint
+// point (the one training loop, DESIGN.md section 2.3): a log point (and the last iteration)
+// reads and logs the metrics, an evaluation point evaluates with --env as well, and a
+// checkpoint is written on the schedule, on a stop signal and at the end (section 13). A
+// checkpoint between log points keeps the metric sums not read yet, so the next logged row is
+// the one an uninterrupted run writes.
 void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, const fs::path& out,
-                   const Dataset& data) {
+                   const Dataset& data, const RunStart& run_start) {
   const TrainerConfig& config = trainer.common_config();
   const bool evaluate = !o.env.empty();
+  const std::string hint(divergence_hint(trainer.algo()));
   MetricsLog log(out / ("metrics." + o.metrics_format), o.metrics_format == "jsonl",
-                 data.num_actions);
+                 data.num_actions, run_start.checkpoint.has_value());
+  const CheckpointPolicy policy{
+      o.checkpoint_every.value_or(default_checkpoint_every(config.iterations, config.log_every)),
+      o.checkpoint_minutes * 60.0, o.keep_checkpoints};
+  const CheckpointSchedule schedule(policy);
   constexpr int kProbeRows = 512;
   const std::vector<float> probe_obs = probe_states(data, kProbeRows);
   const auto start = std::chrono::steady_clock::now();
-  auto last = start;
-  // Chunks end on log and evaluation iterations alike, so evaluations land exactly there.
-  std::vector<std::int64_t> stops = {config.log_every};
+  auto last = start;  // the end of the last stop's work: what follows is training
+  auto last_checkpoint = start;
+  // it/s of a logged row: the iterations since the previous row over the time spent training
+  // them, without the checkpoints, evaluations and probes between.
+  std::int64_t logged_iteration = trainer.iteration();
+  double training_seconds = 0;
+  std::vector<std::int64_t> stops = {config.log_every, policy.every};
   if (evaluate) stops.push_back(o.eval_every);
   run_training_loop(trainer, config.iterations, stops, [&](std::int64_t chunk) {
-    const TrainingMetrics m = trainer.read_metrics();  // waits for the device
-    const auto now = std::chrono::steady_clock::now();
-    const double seconds = std::chrono::duration<double>(now - last).count();
-    const double elapsed = std::chrono::duration<double>(now - start).count();
-    const double it_per_s = seconds > 0 ? static_cast<double>(chunk) / seconds : 0.0;
-    EvalRow eval(config.replicas.size());
-    if (evaluate && m.iteration % o.eval_every == 0) eval = evaluate_replicas(o, backend, trainer);
-    const std::optional<ProbeDiagnostics> probe = trainer.probe(probe_obs, kProbeRows);
-    // it/s counts training, not evaluation or the probe.
-    last = std::chrono::steady_clock::now();
-    log.write(m, config, it_per_s, elapsed, eval, probe);
-    std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
-              << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
-    if (eval[0]) {
-      std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
-                << o.eval_policy << ", " << o.eval_episodes << " episodes)";
-    }
-    std::cout << "\n";
-    for (std::size_t r = 0; r < m.descent_loss.size(); ++r) {
-      if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
-        throw std::runtime_error("training diverged at iteration " + std::to_string(m.iteration) +
-                                 " in replica " + std::to_string(r) + " (non-finite loss); " +
-                                 std::string(divergence_hint(trainer.algo())));
+    const std::int64_t iteration = trainer.iteration();
+    const std::int64_t previous = iteration - chunk;
+    const bool done = iteration >= config.iterations;
+    const bool eval_point = evaluate && iteration % o.eval_every == 0;
+    const bool log_point = done || eval_point || iteration % config.log_every == 0;
+    if (log_point) {
+      const TrainingMetrics m = trainer.read_metrics();  // waits for the device
+      const auto now = std::chrono::steady_clock::now();
+      training_seconds += std::chrono::duration<double>(now - last).count();
+      const double elapsed =
+          run_start.elapsed_s + std::chrono::duration<double>(now - start).count();
+      const std::int64_t logged = iteration - logged_iteration;
+      const double it_per_s =
+          training_seconds > 0 ? static_cast<double>(logged) / training_seconds : 0.0;
+      EvalRow eval(config.replicas.size());
+      if (eval_point) eval = evaluate_replicas(o, backend, trainer);
+      const std::optional<ProbeDiagnostics> probe = trainer.probe(probe_obs, kProbeRows);
+      try {
+        log.write(m, config, it_per_s, elapsed, eval, probe);
+      } catch (const std::runtime_error& e) {
+        // The run stops: the folder keeps its last checkpoint, from which it can continue.
+        throw std::runtime_error(std::string(e.what()) + " at iteration " +
+                                 std::to_string(m.iteration) + "; " +
+                                 last_checkpoint_text(out, "") +
+                                 (list_checkpoints(out).empty()
+                                      ? ""
+                                      : "; once the disk has room, continue with gladius train "
+                                        "--resume " +
+                                            out.string()));
       }
+      std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
+                << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
+      if (eval[0]) {
+        std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
+                  << o.eval_policy << ", " << o.eval_episodes << " episodes)";
+      }
+      std::cout << "\n";
+      if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
+        throw std::runtime_error("training diverged " +
+                                 (logged_iteration + 1 == m.iteration
+                                      ? "at iteration " + std::to_string(m.iteration)
+                                      : "in iterations " + std::to_string(logged_iteration + 1) +
+                                            " to " + std::to_string(m.iteration)) +
+                                 ": " + *bad + " (non-finite); " +
+                                 last_checkpoint_text(out, "good ") + "; " + hint);
+      }
+      logged_iteration = iteration;
+      training_seconds = 0;
+    } else {
+      backend.synchronize();  // the chunk's time, not the checkpoint's wait for the device
+      training_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - last).count();
     }
+    const int stop_signal = StopSignalScope::requested();
+    const double since_checkpoint =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count();
+    if (!done && (stop_signal != 0 || schedule.due(previous, iteration, since_checkpoint))) {
+      const fs::path file = write_checkpoint(trainer, out, policy.keep);
+      last_checkpoint = std::chrono::steady_clock::now();
+      std::cout << "wrote " << file.string() << "\n";
+    }
+    if (!done && stop_signal != 0) {
+      throw StoppedBySignal(
+          stop_signal, std::string("stopped by ") + strsignal(stop_signal) + " at iteration " +
+                           std::to_string(iteration) + " of " + std::to_string(config.iterations) +
+                           "; continue with: gladius train --resume " + out.string());
+    }
+    last = std::chrono::steady_clock::now();
   });
-  const fs::path file = out / ("checkpoint-" + std::to_string(trainer.iteration()) + ".gckpt");
-  save_checkpoint(file, make_checkpoint(trainer));
+  const fs::path file = write_checkpoint(trainer, out, policy.keep);
   std::cout << "wrote " << file.string() << "\n";
 }
 
-void run_train(const TrainOptions& o) {
+// What run.json records for --resume (host/cli/run_record.hpp), and back.
+RunOptions recorded_options(const TrainOptions& o) {
+  RunOptions r;
+  r.algo = o.algo;
+  r.dataset = fs::absolute(o.dataset).string();
+  r.backend = o.backend;
+  r.metrics_format = o.metrics_format;
+  r.env = o.env;
+  r.eval_every = o.eval_every;
+  r.eval_episodes = o.eval_episodes;
+  r.eval_policy = o.eval_policy;
+  r.eval_seed = o.eval_seed;
+  r.checkpoint_every = o.checkpoint_every.value_or(0);
+  r.checkpoint_minutes = o.checkpoint_minutes;
+  r.keep_checkpoints = o.keep_checkpoints;
+  return r;
+}
+
+TrainOptions options_of_run(const RunOptions& r, const std::string& dir) {
+  TrainOptions o;
+  o.algo = r.algo;
+  o.dataset = r.dataset;
+  o.backend = r.backend;
+  o.metrics_format = r.metrics_format;
+  o.env = r.env;
+  o.eval_every = r.eval_every;
+  o.eval_episodes = r.eval_episodes;
+  o.eval_policy = r.eval_policy;
+  o.eval_seed = r.eval_seed;
+  o.checkpoint_every = r.checkpoint_every;
+  o.checkpoint_minutes = r.checkpoint_minutes;
+  o.keep_checkpoints = r.keep_checkpoints;
+  o.out = dir;
+  o.resume = dir;
+  return o;
+}
+
+void check_lifecycle_options(const TrainOptions& o) {
+  if (o.checkpoint_every && *o.checkpoint_every < 1) {
+    throw std::invalid_argument("--checkpoint-every must be at least 1 (iterations)");
+  }
+  if (!(o.checkpoint_minutes > 0) || !std::isfinite(o.checkpoint_minutes)) {
+    throw std::invalid_argument("--checkpoint-minutes must be a positive number of minutes");
+  }
+  if (o.keep_checkpoints < 0) {
+    throw std::invalid_argument("--keep-checkpoints must be 0 (keep all) or more");
+  }
+}
+
+// The settings of the run that --resume continues: run.json's, which its latest checkpoint must
+// hold too, on the dataset it trained on, not yet complete.
+AlgoConfig resumed_config(const TrainOptions& o, const nlohmann::json& record,
+                          const RunStart& run_start, const Dataset& data) {
+  const Checkpoint& checkpoint = *run_start.checkpoint;
+  const std::string what = "--resume " + o.resume + ": ";
+  AlgoConfig config;
+  try {
+    const auto settings = record.find("algo_settings");
+    config = algo_config_from_json(parse_algo(o.algo), record.at("config"),
+                                   settings == record.end() ? nullptr : &*settings);
+    validate(config);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(what + (fs::path(o.resume) / "run.json").string() + ": " + e.what() +
+                             "; the run cannot be resumed");
+  }
+  const AlgoConfigJson recorded = algo_config_to_json(config);
+  const AlgoConfigJson saved = algo_config_to_json(checkpoint.config);
+  if (checkpoint.algo() != algo_of(config) || saved.config != recorded.config ||
+      saved.settings != recorded.settings) {
+    throw std::runtime_error(what + "its latest checkpoint " + run_start.checkpoint_file.string() +
+                             " holds other settings than run.json");
+  }
+  if (record.value("transitions", std::int64_t{-1}) != static_cast<std::int64_t>(data.size()) ||
+      record.value("obs_dim", 0) != data.obs_dim ||
+      record.value("num_actions", 0) != data.num_actions) {
+    throw std::runtime_error(what + "the dataset " + o.dataset +
+                             " is not the one the run trained on (its size or shape differs)");
+  }
+  const std::int64_t iterations = common_config(config).iterations;
+  if (checkpoint.iteration() >= iterations) {
+    throw std::runtime_error(what + "the run is complete (iteration " +
+                             std::to_string(checkpoint.iteration()) + " of " +
+                             std::to_string(iterations) + "); nothing to continue");
+  }
+  return config;
+}
+
+void run_train(const TrainOptions& given) {
+  // --resume DIR: the settings of the run in DIR, its folder held from the start.
+  TrainOptions o = given;
+  std::unique_ptr<RunFolderLock> lock;
+  RunStart run_start;
+  nlohmann::json resumed_record;
+  const bool resume = !given.resume.empty();
+  if (resume) {
+    const fs::path dir = given.resume;
+    if (!fs::is_directory(dir)) {
+      throw std::runtime_error("--resume " + given.resume + ": no such run folder");
+    }
+    lock = prepare_out_dir(dir, false, true);
+    RecordedRun recorded = read_run_record(dir);
+    o = options_of_run(recorded.options, given.resume);
+    resumed_record = std::move(recorded.record);
+    const std::vector<fs::path> checkpoints = list_checkpoints(dir);
+    if (checkpoints.empty()) {
+      throw std::runtime_error("--resume " + given.resume +
+                               ": the run wrote no checkpoint before it stopped, so there is "
+                               "nothing to continue; start it again with --force");
+    }
+    run_start.checkpoint_file = checkpoints.back();
+    run_start.checkpoint = load_checkpoint(run_start.checkpoint_file);
+  }
   if (o.metrics_format != "csv" && o.metrics_format != "jsonl") {
     throw std::invalid_argument("--metrics-format must be csv or jsonl");
   }
+  check_lifecycle_options(o);
   MinariMetadata meta;
   const Dataset data = load_minari(o.dataset, &meta);
   for (const std::string& warning : meta.warnings)
@@ -431,7 +650,7 @@ void run_train(const TrainOptions& o) {
   const bool evaluate = !o.env.empty();
   if (evaluate) {
     check_eval_env(o, data, meta);
-  } else if (!meta.env_id.empty()) {
+  } else if (!meta.env_id.empty() && !resume) {
     std::cout << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
               << " to evaluate the policy every --eval-every iterations\n";
   }
@@ -442,39 +661,80 @@ void run_train(const TrainOptions& o) {
   if (algo != Algo::kOptiDice && o.optidice_alpha) {
     throw std::invalid_argument("--optidice-alpha needs --algo optidice");
   }
-  const AlgoConfig config = build_config(o, algo, meta);
+  const AlgoConfig config =
+      resume ? resumed_config(o, resumed_record, run_start, data) : build_config(o, algo, meta);
   const fs::path out = o.out;
-  prepare_out_dir(out, o.force);
+  if (!resume) lock = prepare_out_dir(out, o.force, false);
   std::unique_ptr<Backend> backend = make_backend(o.backend);
 
-  const AlgoConfigJson settings = algo_config_to_json(config);
-  nlohmann::json record = {{"algo", o.algo},
-                           {"preset", o.preset},
-                           {"dataset", o.dataset},
-                           {"env_id", meta.env_id},
-                           {"transitions", data.size()},
-                           {"obs_dim", data.obs_dim},
-                           {"num_actions", data.num_actions},
-                           {"backend", backend->name()},
-                           {"config", settings.config}};
-  if (!settings.settings.empty()) record["algo_settings"] = settings.settings;
-  if (const auto* cql = std::get_if<CqlConfig>(&config)) {
-    record["cql"] = {{"alpha", cql->alpha},
-                     {"target_update_every", cql->target_update_every},
-                     {"td_loss", "huber"}};
-  }
-  if (const auto* optidice = std::get_if<OptiDiceConfig>(&config)) {
-    record["optidice"] = {
-        {"alpha", optidice->alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
-  }
-  write_file_atomically(out / "run.json", record.dump(2) + "\n");
-
   const std::unique_ptr<Trainer> trainer = make_trainer(*backend, data, config);
+  if (resume) {
+    // The same config and dataset (resumed_config): the trainer continues as the saved one
+    // would have. Restored before the metrics file is cut back, so a refusal leaves it whole.
+    try {
+      restore_checkpoint(*trainer, *run_start.checkpoint);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error("--resume " + o.resume + ": " + run_start.checkpoint_file.string() +
+                               ": " + e.what());
+    }
+  }
+  const std::int64_t iterations = common_config(config).iterations;
+  if (resume) {
+    const fs::path metrics = out / ("metrics." + o.metrics_format);
+    const std::int64_t from = run_start.checkpoint->iteration();
+    const MetricsResumePoint point = truncate_metrics_after(
+        metrics, o.metrics_format == "jsonl", MetricsLog::csv_header(data.num_actions), from);
+    run_start.elapsed_s = point.elapsed_s;
+    std::cout << "resuming " << out.string() << " from iteration " << from << " of " << iterations
+              << " (" << point.rows_dropped << " metrics row"
+              << (point.rows_dropped == 1 ? "" : "s") << " after the checkpoint dropped)\n";
+  } else {
+    // run.json records the period in iterations, so a resumed run keeps the same schedule.
+    o.checkpoint_every = o.checkpoint_every.value_or(
+        default_checkpoint_every(iterations, common_config(config).log_every));
+    const AlgoConfigJson settings = algo_config_to_json(config);
+    nlohmann::json record = {{"algo", o.algo},
+                             {"preset", o.preset},
+                             {"dataset", o.dataset},
+                             {"env_id", meta.env_id},
+                             {"transitions", data.size()},
+                             {"obs_dim", data.obs_dim},
+                             {"num_actions", data.num_actions},
+                             {"backend", backend->name()},
+                             {"config", settings.config},
+                             {"run", run_options_json(recorded_options(o))}};
+    if (!settings.settings.empty()) record["algo_settings"] = settings.settings;
+    if (const auto* cql = std::get_if<CqlConfig>(&config)) {
+      record["cql"] = {{"alpha", cql->alpha},
+                       {"target_update_every", cql->target_update_every},
+                       {"td_loss", "huber"}};
+    }
+    if (const auto* optidice = std::get_if<OptiDiceConfig>(&config)) {
+      record["optidice"] = {
+          {"alpha", optidice->alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
+    }
+    write_file_atomically(out / "run.json", record.dump(2) + "\n");
+  }
+
+  // From here a stop signal ends the run with a checkpoint.
+  const StopSignalScope stop_signals;
   const TrainerConfig& common = trainer->common_config();
   std::cout << "training " << algo_title(algo) << " on " << data.size() << " transitions ("
             << trainer->q_layout().spec().describe() << ", " << common.replicas.size() << " replica"
             << (common.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
-  train_and_log(o, *backend, *trainer, out, data);
+  train_and_log(o, *backend, *trainer, out, data, run_start);
+}
+
+// --resume DIR takes every setting from DIR/run.json; a flag beside it would be silently
+// ignored or make the resumed run differ from the one it continues.
+void check_resume_alone(const CLI::App& cmd) {
+  for (const CLI::Option* option : cmd.get_options()) {
+    const std::string name = option->get_name();
+    if (option->count() > 0 && name != "--resume" && name != "--help") {
+      throw std::invalid_argument("--resume takes every setting from the run's run.json; " + name +
+                                  " cannot be given with it");
+    }
+  }
 }
 
 }  // namespace
@@ -494,9 +754,20 @@ void register_train_command(CLI::App& app) {
   add_number_option(cmd, "--target-update-every", o->target_update_every,
                     "CQL: iterations between hard target-network updates (default 8000)");
   cmd->add_option("--dataset", o->dataset,
-                  "Minari dataset: its folder, its data/ folder or main_data.hdf5")
-      ->required();
-  cmd->add_option("--out", o->out, "Run folder for metrics and checkpoints")->required();
+                  "Minari dataset: its folder, its data/ folder or main_data.hdf5 (required "
+                  "unless --resume)");
+  cmd->add_option("--out", o->out,
+                  "Run folder for metrics and checkpoints (required unless --resume)");
+  cmd->add_option("--resume", o->resume,
+                  "Continue the run in this folder from its latest checkpoint, with the settings "
+                  "of its run.json (no other option)");
+  add_number_option(cmd, "--checkpoint-every", o->checkpoint_every,
+                    "Iterations between checkpoints (default: a tenth of the run, in whole log "
+                    "intervals)");
+  add_number_option(cmd, "--checkpoint-minutes", o->checkpoint_minutes,
+                    "Minutes of wall time after which a checkpoint is written anyway (default 10)");
+  add_number_option(cmd, "--keep-checkpoints", o->keep_checkpoints,
+                    "Checkpoints kept, the latest (default 3; 0 keeps all)");
   cmd->add_option("--config", o->config, "TOML file of settings (see README)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--backend", o->backend, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));
@@ -548,8 +819,18 @@ void register_train_command(CLI::App& app) {
       ->check(CLI::IsMember({"greedy", "softmax"}));
   add_number_option(cmd, "--eval-seed", o->eval_seed,
                     "Evaluation episode i starts from reset(seed + i) (default 0)");
-  cmd->add_flag("--force", o->force, "Overwrite a run already in --out");
-  cmd->callback([o] { run_train(*o); });
+  cmd->add_flag("--force", o->force,
+                "Replace a run already in --out (its checkpoints, metrics and run.json are "
+                "removed)");
+  cmd->callback([o, cmd] {
+    if (!o->resume.empty()) {
+      check_resume_alone(*cmd);
+    } else if (o->dataset.empty() || o->out.empty()) {
+      throw std::invalid_argument(std::string(o->dataset.empty() ? "--dataset" : "--out") +
+                                  " is required (or --resume DIR to continue a run)");
+    }
+    run_train(*o);
+  });
 }
 
 }  // namespace gladius::cli
