@@ -2,6 +2,7 @@
 // environment: a trained Q network's greedy or softmax policy, a reference policy, or PPO.
 // Episode i starts from reset(seed + i), so the numbers are a pure function of the seed.
 #include <algorithm>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -16,6 +17,7 @@
 #include "gladius/evaluation.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/number_options.hpp"
+#include "host/cli/replica_checkpoint.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -45,14 +47,9 @@ void run_eval(const EvalOptions& o) {
                                   " acts on a trained Q network: pass --checkpoint FILE or a run "
                                   "folder written by 'gladius train'");
     }
-    const auto file = resolve_checkpoint(o.checkpoint);
-    const Checkpoint c = load_checkpoint(file);
-    const int replicas = c.replicas();
-    if (o.replica < 0 || o.replica >= replicas) {
-      throw std::invalid_argument("--replica " + std::to_string(o.replica) +
-                                  " is out of range: " + file.string() + " holds replicas 0.." +
-                                  std::to_string(replicas - 1));
-    }
+    const ReplicaCheckpoint loaded = load_replica_checkpoint(o.checkpoint, o.replica);
+    const Checkpoint& c = loaded.checkpoint;
+    const std::filesystem::path& file = loaded.file;
     const NetworkState& acting = c.acting_network();
     check_q_network_fits(acting.spec, o.env, file.string());
     const float lambda = o.lambda.value_or(c.common().replicas.at(o.replica).lambda);

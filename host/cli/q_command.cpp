@@ -14,6 +14,7 @@
 #include "host/cli/commands.hpp"
 #include "host/cli/csv_matrix.hpp"
 #include "host/cli/number_options.hpp"
+#include "host/cli/replica_checkpoint.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -24,14 +25,8 @@ struct QOptions {
 };
 
 void run_q(const QOptions& o) {
-  const auto file = resolve_checkpoint(o.checkpoint);
-  const Checkpoint c = load_checkpoint(file);
-  const int replicas = c.replicas();
-  if (o.replica < 0 || o.replica >= replicas) {
-    throw std::invalid_argument("--replica " + std::to_string(o.replica) +
-                                " is out of range: " + file.string() + " holds replicas 0.." +
-                                std::to_string(replicas - 1));
-  }
+  const ReplicaCheckpoint loaded = load_replica_checkpoint(o.checkpoint, o.replica);
+  const Checkpoint& c = loaded.checkpoint;
   const NetworkState& acting = c.acting_network();
   const MlpLayout layout(acting.spec);
   const int actions = acting.spec.output_dim;

@@ -26,6 +26,7 @@ set(gladius_cli_sources
   cli/divergence_check.cpp
   cli/run_record.cpp
   cli/run_checkpoint.cpp
+  cli/replica_checkpoint.cpp
 )
 
 # The plot script of `gladius reproduce`, kept as a Python file and compiled into the driver as

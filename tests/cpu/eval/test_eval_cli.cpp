@@ -79,7 +79,11 @@ TEST(EvalCli, UserErrorsAreOneLine) {
   expect_user_error("eval --env MountainCar-v0 --policy random", dir,
                     {"MountainCar-v0", "CartPole-v1"});
   expect_user_error("eval --env CartPole-v1 --policy bogus", dir, {"bogus", "heuristic:EPS"});
-  expect_user_error("eval --env CartPole-v1 --policy greedy --replica 2" + c, dir, {"--replica"});
+  expect_user_error("eval --env CartPole-v1 --policy greedy --replica 2" + c, dir,
+                    {"--replica 2", "replicas 0..0"});
+  // q checks the replica the same way, before it reads the observations.
+  expect_user_error("q --replica 2 --obs '" + (dir / "none.csv").string() + "'" + c, dir,
+                    {"--replica 2", "replicas 0..0"});
   expect_user_error("eval --env CartPole-v1 --policy random --episodes 0", dir, {"--episodes"});
   expect_user_error("eval --env CartPole-v1 --policy ppo:" + (dir / "none.gppo").string(), dir,
                     {"none.gppo"});
