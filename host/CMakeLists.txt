@@ -31,6 +31,12 @@ endif()
 gladius_warnings(gladius_lib)
 
 include(cli/sources.cmake)
+add_library(gladius_train_run STATIC ${gladius_train_run_sources})
+target_include_directories(gladius_train_run PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(gladius_train_run PUBLIC gladius_lib CLI11::CLI11
+                      PRIVATE nlohmann_json::nlohmann_json)
+gladius_warnings(gladius_train_run)
+
 add_executable(gladius_cli ${gladius_cli_sources})
 set_target_properties(gladius_cli PROPERTIES OUTPUT_NAME gladius
                       RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
@@ -47,7 +53,8 @@ endif()
 set_target_properties(gladius_cli PROPERTIES INSTALL_RPATH "${gladius_cli_rpath}")
 target_include_directories(gladius_cli PRIVATE ${PROJECT_SOURCE_DIR}
                            ${PROJECT_BINARY_DIR}/generated)
-target_link_libraries(gladius_cli PRIVATE gladius_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(gladius_cli PRIVATE gladius_train_run gladius_lib CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
 if(GLADIUS_MPI)
   target_compile_definitions(gladius_cli PRIVATE GLADIUS_HAVE_MPI=1)
   target_link_libraries(gladius_cli PRIVATE MPI::MPI_CXX)

@@ -1,9 +1,20 @@
-set(gladius_cli_sources
-  cli/main.cpp
-  cli/cli_parsing.cpp
-  cli/csv_matrix.cpp
+# What `gladius train` runs (host/cli/train_run.hpp): a static library that the driver and the
+# Python module (python/) both link, so that both train through the same code.
+set(gladius_train_run_sources
   cli/train_command.cpp
   cli/training_loop.cpp
+  cli/cli_parsing.cpp
+  cli/run_folder.cpp
+  cli/stop_signal.cpp
+  cli/checkpoint_schedule.cpp
+  cli/metrics_resume.cpp
+  cli/divergence_check.cpp
+  cli/run_record.cpp
+  cli/run_checkpoint.cpp
+)
+set(gladius_cli_sources
+  cli/main.cpp
+  cli/csv_matrix.cpp
   cli/q_command.cpp
   cli/tabular_command.cpp
   cli/eval_command.cpp
@@ -19,13 +30,6 @@ set(gladius_cli_sources
   cli/child_process.cpp
   cli/progress_printer.cpp
   cli/curve_plotting.cpp
-  cli/run_folder.cpp
-  cli/stop_signal.cpp
-  cli/checkpoint_schedule.cpp
-  cli/metrics_resume.cpp
-  cli/divergence_check.cpp
-  cli/run_record.cpp
-  cli/run_checkpoint.cpp
 )
 
 # The plot script of `gladius reproduce`, kept as a Python file and compiled into the driver as

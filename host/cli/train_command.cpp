@@ -24,6 +24,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -55,6 +56,7 @@
 #include "host/cli/run_folder.hpp"
 #include "host/cli/run_record.hpp"
 #include "host/cli/stop_signal.hpp"
+#include "host/cli/train_run.hpp"
 #include "host/cli/training_loop.hpp"
 #include "host/core/algorithm_registry.hpp"
 #include "host/core/atomic_file.hpp"
@@ -63,28 +65,6 @@ namespace gladius::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct TrainOptions {
-  std::string dataset, out, config, backend = "cpu", hidden, lr_q, lr_xi, lambda;
-  std::string metrics_format = "csv", schedule, preset = "paper";
-  std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay, init_bias;
-  std::string env, eval_policy = "greedy", algo = "off-gladius";
-  std::optional<float> cql_alpha, optidice_alpha;
-  std::optional<std::int64_t> target_update_every;
-  std::int64_t eval_every = 1000;
-  int eval_episodes = 10;
-  std::uint64_t eval_seed = 0;
-  std::optional<std::int64_t> iterations, log_every;
-  std::optional<int> xi_steps, batch, seeds;
-  std::optional<float> gamma, schedule_c2;
-  std::optional<std::uint64_t> seed;
-  bool force = false;
-  // The run's life: checkpoints (checkpoint_every unset: default_checkpoint_every) and --resume.
-  std::optional<std::int64_t> checkpoint_every;
-  double checkpoint_minutes = 10;
-  int keep_checkpoints = 3;
-  std::string resume;
-};
 
 // The stabiliser flags, each a comma-separated list that joins the replica grid.
 struct StabiliserLists {
@@ -125,7 +105,8 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
 // --config, the flags, the replica grid, then the algorithm's own flags. The middle layers work
 // on one OffGladiusConfig, because the config file and the flags hold Off-GLADIUS's keys beside
 // the shared ones; a baseline then takes its shared part.
-AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& meta) {
+AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& meta,
+                        std::ostream& log) {
   AlgoConfig config = default_algo_config(algo, meta.env_id);
   OffGladiusConfig c =
       std::get<OffGladiusConfig>(default_algo_config(Algo::kOffGladius, meta.env_id));
@@ -138,13 +119,13 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
                                   "--algo off-gladius");
     }
     apply_off_gladius_preset(preset, c);
-    std::cout << "using the " << o.preset << " preset\n";
+    log << "using the " << o.preset << " preset\n";
   }
   if (is_paper_env(meta.env_id)) {
     if (algo == Algo::kOffGladius) {
-      std::cout << "using the paper's " << meta.env_id << " defaults (Appendix B.2)\n";
+      log << "using the paper's " << meta.env_id << " defaults (Appendix B.2)\n";
     } else {
-      std::cout << "using the " << algo_title(algo) << " defaults for " << meta.env_id << "\n";
+      log << "using the " << algo_title(algo) << " defaults for " << meta.env_id << "\n";
     }
   }
   if (!o.config.empty()) c = load_config_toml(o.config, c);
@@ -234,7 +215,8 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
 
 // Takes the run folder: its lock, then no temporaries of a killed write, then no earlier run
 // (refused, or removed with --force) unless this run resumes it.
-std::unique_ptr<RunFolderLock> prepare_out_dir(const fs::path& out, bool force, bool resume) {
+std::unique_ptr<RunFolderLock> prepare_out_dir(const fs::path& out, bool force, bool resume,
+                                               std::ostream& log) {
   auto lock = std::make_unique<RunFolderLock>(out, resume ? "--resume" : "--out");
   remove_stale_temporaries(out);
   if (!resume && holds_train_run(out)) {
@@ -245,18 +227,11 @@ std::unique_ptr<RunFolderLock> prepare_out_dir(const fs::path& out, bool force, 
                                out.string() + " to continue it");
     }
     const std::size_t removed = remove_train_outputs(out);
-    std::cout << "--force: removed the " << removed << " files of the earlier run in "
-              << out.string() << "\n";
+    log << "--force: removed the " << removed << " files of the earlier run in " << out.string()
+        << "\n";
   }
   return lock;
 }
-
-// Mean and std of one replica's evaluation returns; absent on rows without an evaluation.
-struct EvalResult {
-  double mean = 0;
-  double std = 0;
-};
-using EvalRow = std::vector<std::optional<EvalResult>>;  // per replica
 
 std::string init_bias_text(const ReplicaConfig& r) {
   if (r.init_bias_from_data) return "auto";
@@ -389,7 +364,8 @@ std::vector<float> probe_states(const Dataset& data, int rows) {
 
 // The environment the policies are evaluated in: it must fit the dataset's observations and
 // actions, which is what the Q networks are built for.
-void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMetadata& meta) {
+void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMetadata& meta,
+                    std::ostream& log) {
   const std::unique_ptr<Env> env = make_env(o.env);
   if (env->observation_dim() != data.obs_dim || env->num_actions() != data.num_actions) {
     throw std::invalid_argument(
@@ -400,8 +376,7 @@ void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMeta
         (meta.env_id.empty() ? "" : " (it was collected in " + meta.env_id + ")"));
   }
   if (!meta.env_id.empty() && meta.env_id != o.env) {
-    std::cout << "note: evaluating in " << o.env << " though the dataset names " << meta.env_id
-              << "\n";
+    log << "note: evaluating in " << o.env << " though the dataset names " << meta.env_id << "\n";
   }
   if (o.eval_every < 1) throw std::invalid_argument("--eval-every must be at least 1");
   if (o.eval_episodes < 1) throw std::invalid_argument("--eval-episodes must be at least 1");
@@ -432,7 +407,8 @@ struct RunStart {
 // checkpoint between log points keeps the metric sums not read yet, so the next logged row is
 // the one an uninterrupted run writes.
 void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, const fs::path& out,
-                   const Dataset& data, const RunStart& run_start) {
+                   const Dataset& data, const RunStart& run_start, const TrainHooks& hooks) {
+  std::ostream& log_out = *hooks.out;
   const TrainerConfig& config = trainer.common_config();
   const bool evaluate = !o.env.empty();
   const std::string hint(divergence_hint(trainer.algo()));
@@ -453,6 +429,7 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
   double training_seconds = 0;
   std::vector<std::int64_t> stops = {config.log_every, policy.every};
   if (evaluate) stops.push_back(o.eval_every);
+  if (hooks.stop_requested && hooks.poll_every > 0) stops.push_back(hooks.poll_every);
   run_training_loop(trainer, config.iterations, stops, [&](std::int64_t chunk) {
     const std::int64_t iteration = trainer.iteration();
     const std::int64_t previous = iteration - chunk;
@@ -484,13 +461,13 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
                                         "--resume " +
                                             out.string()));
       }
-      std::cout << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
-                << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
+      log_out << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
+              << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
       if (eval[0]) {
-        std::cout << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
-                  << o.eval_policy << ", " << o.eval_episodes << " episodes)";
+        log_out << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
+                << o.eval_policy << ", " << o.eval_episodes << " episodes)";
       }
-      std::cout << "\n";
+      log_out << "\n";
       if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
         throw std::runtime_error("training diverged " +
                                  (logged_iteration + 1 == m.iteration
@@ -500,6 +477,7 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
                                  ": " + *bad + " (non-finite); " +
                                  last_checkpoint_text(out, "good ") + "; " + hint);
       }
+      if (hooks.on_log) hooks.on_log(LoggedInterval{m, probe, eval, config, it_per_s, elapsed});
       logged_iteration = iteration;
       training_seconds = 0;
     } else {
@@ -507,13 +485,14 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
       training_seconds +=
           std::chrono::duration<double>(std::chrono::steady_clock::now() - last).count();
     }
-    const int stop_signal = StopSignalScope::requested();
+    int stop_signal = hooks.handle_stop_signals ? StopSignalScope::requested() : 0;
+    if (stop_signal == 0 && hooks.stop_requested && hooks.stop_requested()) stop_signal = SIGINT;
     const double since_checkpoint =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count();
     if (!done && (stop_signal != 0 || schedule.due(previous, iteration, since_checkpoint))) {
       const fs::path file = write_checkpoint(trainer, out, policy.keep);
       last_checkpoint = std::chrono::steady_clock::now();
-      std::cout << "wrote " << file.string() << "\n";
+      log_out << "wrote " << file.string() << "\n";
     }
     if (!done && stop_signal != 0) {
       throw StoppedBySignal(
@@ -524,7 +503,7 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
     last = std::chrono::steady_clock::now();
   });
   const fs::path file = write_checkpoint(trainer, out, policy.keep);
-  std::cout << "wrote " << file.string() << "\n";
+  log_out << "wrote " << file.string() << "\n";
 }
 
 // What run.json records for --resume (host/cli/run_record.hpp), and back.
@@ -614,7 +593,22 @@ AlgoConfig resumed_config(const TrainOptions& o, const nlohmann::json& record,
   return config;
 }
 
-void run_train(const TrainOptions& given) {
+// --resume DIR takes every setting from DIR/run.json; a flag beside it would be silently
+// ignored or make the resumed run differ from the one it continues.
+void check_resume_alone(const CLI::App& cmd) {
+  for (const CLI::Option* option : cmd.get_options()) {
+    const std::string name = option->get_name();
+    if (option->count() > 0 && name != "--resume" && name != "--help") {
+      throw std::invalid_argument("--resume takes every setting from the run's run.json; " + name +
+                                  " cannot be given with it");
+    }
+  }
+}
+
+}  // namespace
+
+void run_train(const TrainOptions& given, const TrainHooks& hooks) {
+  std::ostream& log = *hooks.out;
   // --resume DIR: the settings of the run in DIR, its folder held from the start.
   TrainOptions o = given;
   std::unique_ptr<RunFolderLock> lock;
@@ -626,7 +620,7 @@ void run_train(const TrainOptions& given) {
     if (!fs::is_directory(dir)) {
       throw std::runtime_error("--resume " + given.resume + ": no such run folder");
     }
-    lock = prepare_out_dir(dir, false, true);
+    lock = prepare_out_dir(dir, false, true, log);
     RecordedRun recorded = read_run_record(dir);
     o = options_of_run(recorded.options, given.resume);
     resumed_record = std::move(recorded.record);
@@ -649,10 +643,10 @@ void run_train(const TrainOptions& given) {
     std::cerr << "gladius: warning: " << warning << "\n";
   const bool evaluate = !o.env.empty();
   if (evaluate) {
-    check_eval_env(o, data, meta);
+    check_eval_env(o, data, meta, log);
   } else if (!meta.env_id.empty() && !resume) {
-    std::cout << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
-              << " to evaluate the policy every --eval-every iterations\n";
+    log << "note: the dataset names " << meta.env_id << "; pass --env " << meta.env_id
+        << " to evaluate the policy every --eval-every iterations\n";
   }
   const Algo algo = parse_algo(o.algo);
   if (algo != Algo::kCql && (o.cql_alpha || o.target_update_every)) {
@@ -661,10 +655,10 @@ void run_train(const TrainOptions& given) {
   if (algo != Algo::kOptiDice && o.optidice_alpha) {
     throw std::invalid_argument("--optidice-alpha needs --algo optidice");
   }
-  const AlgoConfig config =
-      resume ? resumed_config(o, resumed_record, run_start, data) : build_config(o, algo, meta);
+  const AlgoConfig config = resume ? resumed_config(o, resumed_record, run_start, data)
+                                   : build_config(o, algo, meta, log);
   const fs::path out = o.out;
-  if (!resume) lock = prepare_out_dir(out, o.force, false);
+  if (!resume) lock = prepare_out_dir(out, o.force, false, log);
   std::unique_ptr<Backend> backend = make_backend(o.backend);
 
   const std::unique_ptr<Trainer> trainer = make_trainer(*backend, data, config);
@@ -685,9 +679,9 @@ void run_train(const TrainOptions& given) {
     const MetricsResumePoint point = truncate_metrics_after(
         metrics, o.metrics_format == "jsonl", MetricsLog::csv_header(data.num_actions), from);
     run_start.elapsed_s = point.elapsed_s;
-    std::cout << "resuming " << out.string() << " from iteration " << from << " of " << iterations
-              << " (" << point.rows_dropped << " metrics row"
-              << (point.rows_dropped == 1 ? "" : "s") << " after the checkpoint dropped)\n";
+    log << "resuming " << out.string() << " from iteration " << from << " of " << iterations << " ("
+        << point.rows_dropped << " metrics row" << (point.rows_dropped == 1 ? "" : "s")
+        << " after the checkpoint dropped)\n";
   } else {
     // run.json records the period in iterations, so a resumed run keeps the same schedule.
     o.checkpoint_every = o.checkpoint_every.value_or(
@@ -717,118 +711,113 @@ void run_train(const TrainOptions& given) {
   }
 
   // From here a stop signal ends the run with a checkpoint.
-  const StopSignalScope stop_signals;
+  std::optional<StopSignalScope> stop_signals;
+  if (hooks.handle_stop_signals) stop_signals.emplace();
   const TrainerConfig& common = trainer->common_config();
-  std::cout << "training " << algo_title(algo) << " on " << data.size() << " transitions ("
-            << trainer->q_layout().spec().describe() << ", " << common.replicas.size() << " replica"
-            << (common.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
-  train_and_log(o, *backend, *trainer, out, data, run_start);
+  log << "training " << algo_title(algo) << " on " << data.size() << " transitions ("
+      << trainer->q_layout().spec().describe() << ", " << common.replicas.size() << " replica"
+      << (common.replicas.size() == 1 ? "" : "s") << ") on " << backend->name() << "\n";
+  train_and_log(o, *backend, *trainer, out, data, run_start, hooks);
 }
 
-// --resume DIR takes every setting from DIR/run.json; a flag beside it would be silently
-// ignored or make the resumed run differ from the one it continues.
-void check_resume_alone(const CLI::App& cmd) {
-  for (const CLI::Option* option : cmd.get_options()) {
-    const std::string name = option->get_name();
-    if (option->count() > 0 && name != "--resume" && name != "--help") {
-      throw std::invalid_argument("--resume takes every setting from the run's run.json; " + name +
-                                  " cannot be given with it");
-    }
+void add_train_options(CLI::App& cmd, TrainOptions& o) {
+  std::vector<std::string> algo_names;
+  for (Algo a : all_algos()) algo_names.emplace_back(algo_name(a));
+  cmd.add_option("--algo", o.algo, algo_choices() + " (default off-gladius)")
+      ->check(CLI::IsMember(algo_names));
+  add_number_option(&cmd, "--optidice-alpha", o.optidice_alpha,
+                    "OptiDICE: weight of the soft-chi^2 regulariser (default 1)");
+  add_number_option(&cmd, "--cql-alpha", o.cql_alpha,
+                    "CQL: weight of the conservative term (default 5 on CartPole, else 1)");
+  add_number_option(&cmd, "--target-update-every", o.target_update_every,
+                    "CQL: iterations between hard target-network updates (default 8000)");
+  cmd.add_option("--dataset", o.dataset,
+                 "Minari dataset: its folder, its data/ folder or main_data.hdf5 (required "
+                 "unless --resume)");
+  cmd.add_option("--out", o.out,
+                 "Run folder for metrics and checkpoints (required unless --resume)");
+  cmd.add_option("--resume", o.resume,
+                 "Continue the run in this folder from its latest checkpoint, with the settings "
+                 "of its run.json (no other option)");
+  add_number_option(&cmd, "--checkpoint-every", o.checkpoint_every,
+                    "Iterations between checkpoints (default: a tenth of the run, in whole log "
+                    "intervals)");
+  add_number_option(&cmd, "--checkpoint-minutes", o.checkpoint_minutes,
+                    "Minutes of wall time after which a checkpoint is written anyway (default 10)");
+  add_number_option(&cmd, "--keep-checkpoints", o.keep_checkpoints,
+                    "Checkpoints kept, the latest (default 3; 0 keeps all)");
+  cmd.add_option("--config", o.config, "TOML file of settings (see README)")
+      ->check(CLI::ExistingFile);
+  cmd.add_option("--backend", o.backend, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));
+  add_number_option(&cmd, "--iters", o.iterations, "Ascent-descent iterations");
+  add_number_option(&cmd, "--xi-steps", o.xi_steps, "xi ascent updates per Q descent update");
+  add_number_option(&cmd, "--batch", o.batch, "Batch size of each update");
+  add_number_option(&cmd, "--gamma", o.gamma, "Discount factor");
+  cmd.add_option("--lambda", o.lambda, "Soft-max temperature(s), comma-separated for a grid");
+  cmd.add_option("--lr-q", o.lr_q,
+                 "Q learning rate(s) (or c1 of the schedule; with --algo cql its learning rate)");
+  cmd.add_option("--lr-xi", o.lr_xi, "xi learning rate(s) (or c1 of the schedule)");
+  cmd.add_option("--schedule", o.schedule, "constant (Adam) or inverse_time: lr c1/(c2+t)")
+      ->check(CLI::IsMember({"constant", "inverse_time"}));
+  add_number_option(&cmd, "--schedule-c2", o.schedule_c2, "c2 of the inverse_time schedule");
+  cmd.add_option("--hidden", o.hidden, "Hidden widths, e.g. 128,128, or none (linear)");
+  cmd.add_option("--preset", o.preset,
+                 "Off-GLADIUS settings: paper (Appendix B.2, default), stable (see "
+                 "docs/REPRODUCTION.md) or authors (the authors' public tuned setting); "
+                 "--config and flags apply on top")
+      ->check(CLI::IsMember({"paper", "stable", "authors"}));
+  cmd.add_option("--debias-weight", o.debias_weight,
+                 "Weight beta in [0,1] of the bias-correction term (1: the paper; list: grid)");
+  cmd.add_option("--huber", o.huber,
+                 "Huber threshold of the residual penalty (0: squared, the paper; list: grid)");
+  cmd.add_option("--abs-residual", o.abs_residual,
+                 "1: mean absolute row residual |delta^2 - beta g^2 e^2| (0: off; list: grid)");
+  cmd.add_option("--grad-clip", o.grad_clip,
+                 "Clip each gradient value to [-c, c] before Adam (0: off; list: grid)");
+  cmd.add_option("--weight-decay", o.weight_decay,
+                 "Decoupled (AdamW) weight decay of both networks (0: off; list: grid)");
+  cmd.add_option("--init-bias", o.init_bias,
+                 "Initial output bias of Q and xi: a number, or auto = the dataset's mean "
+                 "reward / (1 - gamma) (0: the paper; list: grid)");
+  cmd.add_option("--lr-decay", o.lr_decay,
+                 "Decay k of both step sizes, lr / (1 + k t) (0: off; list: grid)");
+  add_number_option(&cmd, "--seed", o.seed, "Seed (first seed with --seeds)");
+  add_number_option(&cmd, "--seeds", o.seeds, "Train this many seeds at once as replicas");
+  add_number_option(&cmd, "--log-every", o.log_every, "Iterations between metric reads");
+  cmd.add_option("--metrics-format", o.metrics_format, "csv or jsonl");
+  cmd.add_option("--env", o.env,
+                 "Evaluate every replica's policy in this environment (CartPole-v1, "
+                 "Acrobot-v1, LunarLander-v3) during training");
+  add_number_option(&cmd, "--eval-every", o.eval_every,
+                    "Iterations between evaluations (default 1000)");
+  add_number_option(&cmd, "--eval-episodes", o.eval_episodes,
+                    "Episodes per evaluation (default 10)");
+  cmd.add_option("--eval-policy", o.eval_policy,
+                 "greedy (argmax Q) or softmax (softmax(Q / lambda)) (default greedy)")
+      ->check(CLI::IsMember({"greedy", "softmax"}));
+  add_number_option(&cmd, "--eval-seed", o.eval_seed,
+                    "Evaluation episode i starts from reset(seed + i) (default 0)");
+  cmd.add_flag("--force", o.force,
+               "Replace a run already in --out (its checkpoints, metrics and run.json are "
+               "removed)");
+}
+
+void check_train_options(const CLI::App& cmd, const TrainOptions& o) {
+  if (!o.resume.empty()) {
+    check_resume_alone(cmd);
+  } else if (o.dataset.empty() || o.out.empty()) {
+    throw std::invalid_argument(std::string(o.dataset.empty() ? "--dataset" : "--out") +
+                                " is required (or --resume DIR to continue a run)");
   }
 }
-
-}  // namespace
 
 void register_train_command(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* cmd =
       app.add_subcommand("train", "Train Off-GLADIUS (or a baseline) on an offline dataset");
-  std::vector<std::string> algo_names;
-  for (Algo a : all_algos()) algo_names.emplace_back(algo_name(a));
-  cmd->add_option("--algo", o->algo, algo_choices() + " (default off-gladius)")
-      ->check(CLI::IsMember(algo_names));
-  add_number_option(cmd, "--optidice-alpha", o->optidice_alpha,
-                    "OptiDICE: weight of the soft-chi^2 regulariser (default 1)");
-  add_number_option(cmd, "--cql-alpha", o->cql_alpha,
-                    "CQL: weight of the conservative term (default 5 on CartPole, else 1)");
-  add_number_option(cmd, "--target-update-every", o->target_update_every,
-                    "CQL: iterations between hard target-network updates (default 8000)");
-  cmd->add_option("--dataset", o->dataset,
-                  "Minari dataset: its folder, its data/ folder or main_data.hdf5 (required "
-                  "unless --resume)");
-  cmd->add_option("--out", o->out,
-                  "Run folder for metrics and checkpoints (required unless --resume)");
-  cmd->add_option("--resume", o->resume,
-                  "Continue the run in this folder from its latest checkpoint, with the settings "
-                  "of its run.json (no other option)");
-  add_number_option(cmd, "--checkpoint-every", o->checkpoint_every,
-                    "Iterations between checkpoints (default: a tenth of the run, in whole log "
-                    "intervals)");
-  add_number_option(cmd, "--checkpoint-minutes", o->checkpoint_minutes,
-                    "Minutes of wall time after which a checkpoint is written anyway (default 10)");
-  add_number_option(cmd, "--keep-checkpoints", o->keep_checkpoints,
-                    "Checkpoints kept, the latest (default 3; 0 keeps all)");
-  cmd->add_option("--config", o->config, "TOML file of settings (see README)")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--backend", o->backend, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));
-  add_number_option(cmd, "--iters", o->iterations, "Ascent-descent iterations");
-  add_number_option(cmd, "--xi-steps", o->xi_steps, "xi ascent updates per Q descent update");
-  add_number_option(cmd, "--batch", o->batch, "Batch size of each update");
-  add_number_option(cmd, "--gamma", o->gamma, "Discount factor");
-  cmd->add_option("--lambda", o->lambda, "Soft-max temperature(s), comma-separated for a grid");
-  cmd->add_option("--lr-q", o->lr_q,
-                  "Q learning rate(s) (or c1 of the schedule; with --algo cql its learning rate)");
-  cmd->add_option("--lr-xi", o->lr_xi, "xi learning rate(s) (or c1 of the schedule)");
-  cmd->add_option("--schedule", o->schedule, "constant (Adam) or inverse_time: lr c1/(c2+t)")
-      ->check(CLI::IsMember({"constant", "inverse_time"}));
-  add_number_option(cmd, "--schedule-c2", o->schedule_c2, "c2 of the inverse_time schedule");
-  cmd->add_option("--hidden", o->hidden, "Hidden widths, e.g. 128,128, or none (linear)");
-  cmd->add_option("--preset", o->preset,
-                  "Off-GLADIUS settings: paper (Appendix B.2, default), stable (see "
-                  "docs/REPRODUCTION.md) or authors (the authors' public tuned setting); "
-                  "--config and flags apply on top")
-      ->check(CLI::IsMember({"paper", "stable", "authors"}));
-  cmd->add_option("--debias-weight", o->debias_weight,
-                  "Weight beta in [0,1] of the bias-correction term (1: the paper; list: grid)");
-  cmd->add_option("--huber", o->huber,
-                  "Huber threshold of the residual penalty (0: squared, the paper; list: grid)");
-  cmd->add_option("--abs-residual", o->abs_residual,
-                  "1: mean absolute row residual |delta^2 - beta g^2 e^2| (0: off; list: grid)");
-  cmd->add_option("--grad-clip", o->grad_clip,
-                  "Clip each gradient value to [-c, c] before Adam (0: off; list: grid)");
-  cmd->add_option("--weight-decay", o->weight_decay,
-                  "Decoupled (AdamW) weight decay of both networks (0: off; list: grid)");
-  cmd->add_option("--init-bias", o->init_bias,
-                  "Initial output bias of Q and xi: a number, or auto = the dataset's mean "
-                  "reward / (1 - gamma) (0: the paper; list: grid)");
-  cmd->add_option("--lr-decay", o->lr_decay,
-                  "Decay k of both step sizes, lr / (1 + k t) (0: off; list: grid)");
-  add_number_option(cmd, "--seed", o->seed, "Seed (first seed with --seeds)");
-  add_number_option(cmd, "--seeds", o->seeds, "Train this many seeds at once as replicas");
-  add_number_option(cmd, "--log-every", o->log_every, "Iterations between metric reads");
-  cmd->add_option("--metrics-format", o->metrics_format, "csv or jsonl");
-  cmd->add_option("--env", o->env,
-                  "Evaluate every replica's policy in this environment (CartPole-v1, "
-                  "Acrobot-v1, LunarLander-v3) during training");
-  add_number_option(cmd, "--eval-every", o->eval_every,
-                    "Iterations between evaluations (default 1000)");
-  add_number_option(cmd, "--eval-episodes", o->eval_episodes,
-                    "Episodes per evaluation (default 10)");
-  cmd->add_option("--eval-policy", o->eval_policy,
-                  "greedy (argmax Q) or softmax (softmax(Q / lambda)) (default greedy)")
-      ->check(CLI::IsMember({"greedy", "softmax"}));
-  add_number_option(cmd, "--eval-seed", o->eval_seed,
-                    "Evaluation episode i starts from reset(seed + i) (default 0)");
-  cmd->add_flag("--force", o->force,
-                "Replace a run already in --out (its checkpoints, metrics and run.json are "
-                "removed)");
+  add_train_options(*cmd, *o);
   cmd->callback([o, cmd] {
-    if (!o->resume.empty()) {
-      check_resume_alone(*cmd);
-    } else if (o->dataset.empty() || o->out.empty()) {
-      throw std::invalid_argument(std::string(o->dataset.empty() ? "--dataset" : "--out") +
-                                  " is required (or --resume DIR to continue a run)");
-    }
+    check_train_options(*cmd, *o);
     run_train(*o);
   });
 }

@@ -4,6 +4,7 @@ find_package(box2d 2.4 REQUIRED CONFIG)
 set(gladius_envs_sources
   envs/env.cpp
   envs/make_env.cpp
+  envs/observation_space.cpp
   envs/vector_env.cpp
   envs/cart_pole.cpp
   envs/acrobot.cpp
