@@ -85,7 +85,31 @@ else:
     GladiusEnv = None
 
 
+def _registered_id(env_id):
+    return f"gladius/{env_id}"
+
+
+def _register():
+    """Each environment in Gymnasium's registry as gladius/<id>, so that
+    gymnasium.make("gladius/CartPole-v1") works and make_env's environments carry a spec."""
+    for env_id in _gladius.known_env_ids():
+        if _registered_id(env_id) not in gymnasium.registry:
+            # The time limit is the environment's own: no TimeLimit wrapper on top.
+            gymnasium.register(
+                id=_registered_id(env_id),
+                entry_point="gladius.envs:GladiusEnv",
+                kwargs={"env_id": env_id},
+                max_episode_steps=None,
+            )
+
+
 def make_env(env_id):
-    """The C++ environment `env_id` as a gymnasium.Env (GladiusEnv)."""
+    """The C++ environment `env_id` as a gymnasium.Env (GladiusEnv), unwrapped."""
     _require_gymnasium()
-    return GladiusEnv(env_id)
+    env = GladiusEnv(env_id)
+    env.spec = gymnasium.spec(_registered_id(env_id))
+    return env
+
+
+if gymnasium is not None:
+    _register()

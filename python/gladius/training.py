@@ -173,15 +173,21 @@ def train(
     Ctrl-C (KeyboardInterrupt) stops the run within 50 iterations, with a checkpoint in `out`,
     and raises KeyboardInterrupt; gladius.resume(out) continues it.
     """
-    if out is None:
-        out = tempfile.mkdtemp(prefix="gladius-run-")
-    args = ["--dataset", dataset_path(dataset), "--out", os.fspath(out)]
+    args = ["--dataset", dataset_path(dataset)]
     args += ["--algo", algo, "--backend", backend or _default_backend()]
     args += ["--seeds", _text("seeds", seeds)]
     if env is not None:
         args += ["--env", env]
     args += _hyper_args(hyper)
-    metrics = _gladius.train(args, callback, verbose)
+    made_out = out is None
+    if made_out:
+        out = tempfile.mkdtemp(prefix="gladius-run-")
+    try:
+        metrics = _gladius.train(args + ["--out", os.fspath(out)], callback, verbose)
+    except BaseException:
+        if made_out and not any(os.scandir(out)):
+            os.rmdir(out)  # refused before anything was written: leave no empty folder behind
+        raise
     return Run(out, metrics)
 
 

@@ -25,13 +25,11 @@ int PythonStdoutBuffer::sync() {
 void PythonStdoutBuffer::flush_line() {
   nb::gil_scoped_acquire gil;
   // Progress output must never stop a run: a sys.stdout that fails (closed, replaced by an
-  // object without write) loses the line, and the error is cleared.
-  PyObject* out = PySys_GetObject("stdout");  // borrowed
-  if (out != nullptr && out != Py_None) {
-    PyObject* result = PyObject_CallMethod(out, "write", "s#", line_.data(),
-                                           static_cast<Py_ssize_t>(line_.size()));
-    if (result == nullptr) PyErr_Clear();
-    Py_XDECREF(result);
+  // object without write) loses the line, and Python reports the error as unraisable.
+  try {
+    nb::module_::import_("sys").attr("stdout").attr("write")(nb::str(line_.data(), line_.size()));
+  } catch (nb::python_error& e) {
+    e.discard_as_unraisable("gladius: writing a progress line to sys.stdout");
   }
   line_.clear();
 }

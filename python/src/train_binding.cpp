@@ -139,7 +139,7 @@ nb::list train_flags() {
     const std::string name = option->get_name();
     if (name == "--help" || name.rfind("--", 0) != 0) continue;
     flags.append(
-        nb::make_tuple(name.substr(2), option->get_type_size() != 0, option->get_description()));
+        nb::make_tuple(name.substr(2), option->get_expected_max() != 0, option->get_description()));
   }
   return flags;
 }
