@@ -13,12 +13,13 @@
 namespace gladius {
 
 ObservationBox observation_box(std::string_view env_id) {
-  constexpr float kFloatMax = std::numeric_limits<float>::max();
+  constexpr float kInf = std::numeric_limits<float>::infinity();
   if (env_id == "CartPole-v1") {
-    // Twice the termination thresholds, so that a terminal observation is still in the space.
+    // Twice the termination thresholds, so that a terminal observation is still in the space;
+    // the velocities are unbounded.
     const float x = static_cast<float>(envs::CartPole::kXThreshold * 2);
     const float theta = static_cast<float>(envs::CartPole::kThetaThreshold * 2);
-    return {{-x, -kFloatMax, -theta, -kFloatMax}, {x, kFloatMax, theta, kFloatMax}};
+    return {{-x, -kInf, -theta, -kInf}, {x, kInf, theta, kInf}};
   }
   if (env_id == "Acrobot-v1") {
     // cos and sin of both angles, then the clipped joint velocities.

@@ -7,8 +7,8 @@
 
 namespace gladius {
 
-// Per-dimension bounds, observation_dim() entries each. Gymnasium's CartPole declares its
-// velocities unbounded as the largest float32 rather than infinity, and so does this.
+// Per-dimension bounds, observation_dim() entries each; +-infinity where unbounded (CartPole's
+// velocities, as Gymnasium 1.x declares them).
 struct ObservationBox {
   std::vector<float> low;
   std::vector<float> high;

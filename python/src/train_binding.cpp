@@ -5,11 +5,11 @@
 // metrics file, checkpoints and divergence checks.
 //
 // The GIL is released for the whole run. At every chunk end (log, evaluation and checkpoint
-// points, and every kPollEvery iterations) the stop hook takes the GIL for a moment and runs
-// PyErr_CheckSignals(): Python's own SIGINT handler has only set a flag, and this is where
-// KeyboardInterrupt (or whatever a handler the user installed raises) surfaces. The run then
-// stops as the driver does on SIGINT, with a checkpoint, and the exception is raised in Python.
-// An exception raised by the callback stops the run the same way.
+// points, and every kPollEvery iterations) of a run in the main thread, the stop hook takes the
+// GIL for a moment and runs PyErr_CheckSignals(): Python's own SIGINT handler has only set a flag,
+// and this is where KeyboardInterrupt (or whatever a handler the user installed raises) surfaces.
+// The run then stops as the driver does on SIGINT, with a checkpoint, and the exception is raised
+// in Python. An exception raised by the callback stops the run the same way.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
@@ -167,9 +167,15 @@ nb::dict train(const std::vector<std::string>& args, nb::object callback, bool v
   cli::TrainHooks hooks;
   hooks.out = &out;
   hooks.handle_stop_signals = false;  // Python's handlers stay; the stop hook asks them
-  hooks.poll_every = kPollEvery;
-  hooks.stop_requested = [&raised]() {
-    if (raised) return true;
+  // Python runs signal handlers in the main thread only: a run in another thread is stopped by
+  // its callback alone, and never waits for the GIL between log points.
+  const bool main_thread =
+      nb::cast<unsigned long>(
+          nb::module_::import_("threading").attr("main_thread")().attr("ident")) ==
+      PyThread_get_thread_ident();
+  hooks.poll_every = main_thread ? kPollEvery : 0;
+  hooks.stop_requested = [&raised, main_thread]() {
+    if (raised || !main_thread) return raised.has_value();
     nb::gil_scoped_acquire gil;
     if (PyErr_CheckSignals() != 0) raised.emplace();  // fetches the handler's exception
     return raised.has_value();
