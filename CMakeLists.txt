@@ -89,4 +89,8 @@ if(GLADIUS_BENCH)
   add_subdirectory(bench)
 endif()
 
-include(GladiusPackage)
+# A wheel (pip install ., scikit-build-core) installs only the Python package (python/); the
+# C++ package's install rules and export set are for cmake --install.
+if(NOT SKBUILD)
+  include(GladiusPackage)
+endif()
