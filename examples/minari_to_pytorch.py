@@ -6,7 +6,7 @@
 # 3. Load the best replica's Q network into `torch.nn.Sequential`.
 # 4. Play its greedy policy in `gymnasium.make("CartPole-v1")`.
 #
-# Needs: `pip install . "minari[create,hdf5]" gymnasium torch` (see README.md, Python).
+# Needs: `pip install . "minari[create,hdf5]" pillow gymnasium torch` (see README.md, Python).
 # Runs in about a minute on 2 CPU cores. The dataset goes where minari keeps datasets
 # (MINARI_DATASETS_PATH, default ~/.minari/datasets).
 
