@@ -5,13 +5,14 @@ include(cpu/sources.cmake)
 include(data/sources.cmake)
 include(envs/sources.cmake)
 include(eval/sources.cmake)
+include(export/sources.cmake)
 if(GLADIUS_CUDA)
   include(cuda/sources.cmake)
 endif()
 
 add_library(gladius_lib
   ${gladius_core_sources} ${gladius_cpu_sources} ${gladius_data_sources} ${gladius_envs_sources}
-  ${gladius_eval_sources} ${gladius_cuda_sources})
+  ${gladius_eval_sources} ${gladius_export_sources} ${gladius_cuda_sources})
 add_library(gladius::gladius ALIAS gladius_lib)
 set_target_properties(gladius_lib PROPERTIES OUTPUT_NAME gladius EXPORT_NAME gladius
                       VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

@@ -16,5 +16,7 @@ void register_ppo_command(CLI::App& app);
 void register_sweep_command(CLI::App& app);
 // Runs ppo, collect and train as child processes of the same executable.
 void register_reproduce_command(CLI::App& app);
+// Writes a checkpoint's network as safetensors, ONNX or npz.
+void register_export_command(CLI::App& app);
 
 }  // namespace gladius::cli

@@ -6,12 +6,14 @@
 
 #include "gladius/version.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/invocation.hpp"
 #include "host/cli/stop_signal.hpp"
 #include "host/data/hdf5_exit.hpp"
 
 int main(int argc, char** argv) {
   // The driver closes every HDF5 file it writes; HDF5's own exit hook would only add noise.
   gladius::data_detail::skip_hdf5_exit_cleanup();
+  gladius::cli::record_invocation(argc, argv);
   CLI::App app{"gladius " GLADIUS_VERSION_STRING
                ": Off-GLADIUS offline reinforcement learning on GPU and CPU"};
   app.set_version_flag("--version", GLADIUS_VERSION_STRING);
@@ -24,6 +26,7 @@ int main(int argc, char** argv) {
   gladius::cli::register_ppo_command(app);
   gladius::cli::register_sweep_command(app);
   gladius::cli::register_reproduce_command(app);
+  gladius::cli::register_export_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,5 +1,7 @@
 set(gladius_cli_sources
   cli/main.cpp
+  cli/invocation.cpp
+  cli/export_command.cpp
   cli/cli_parsing.cpp
   cli/csv_matrix.cpp
   cli/train_command.cpp

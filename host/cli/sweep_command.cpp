@@ -114,13 +114,32 @@ std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer, const E
   return results;
 }
 
+// A [[dataset]] path is a file or folder relative to the grid file or, when there is none, a
+// Minari dataset id.
+fs::path dataset_location(const SweepDataset& dataset) {
+  std::error_code ec;
+  if (fs::exists(dataset.path, ec)) return dataset.path;
+  try {
+    check_minari_dataset_id(dataset.given);
+  } catch (const std::invalid_argument&) {
+    throw std::runtime_error("dataset " + dataset.path +
+                             ": does not exist; pass the path of a Minari dataset (relative to the "
+                             "grid file) or the id of a local Minari dataset");
+  }
+  try {
+    return resolve_minari_dataset(dataset.given);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error("dataset " + dataset.path + " does not exist, and " + e.what());
+  }
+}
+
 std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<SweepRun>& group,
                                    Backend& backend, const fs::path& out) {
   const SweepRun& first = group.front();
   const SweepDataset& dataset = grid.datasets[first.dataset];
   const AlgoConfig config = group_config(grid, group);
   MinariMetadata meta;
-  const Dataset data = load_minari(dataset.path, &meta);
+  const Dataset data = load_minari(dataset_location(dataset), &meta);
   for (const std::string& warning : meta.warnings)
     std::cerr << "gladius: warning: " << warning << "\n";
   EvalSettings eval;

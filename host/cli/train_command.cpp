@@ -44,10 +44,12 @@
 #include "gladius/evaluation.hpp"
 #include "gladius/off_gladius_presets.hpp"
 #include "gladius/trainer.hpp"
+#include "gladius/version.hpp"
 #include "host/cli/checkpoint_schedule.hpp"
 #include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/divergence_check.hpp"
+#include "host/cli/invocation.hpp"
 #include "host/cli/metrics_resume.hpp"
 #include "host/cli/number_options.hpp"
 #include "host/cli/replica_evaluation.hpp"
@@ -58,6 +60,7 @@
 #include "host/cli/training_loop.hpp"
 #include "host/core/algorithm_registry.hpp"
 #include "host/core/atomic_file.hpp"
+#include "host/core/json_fields.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -643,6 +646,15 @@ void run_train(const TrainOptions& given) {
     throw std::invalid_argument("--metrics-format must be csv or jsonl");
   }
   check_lifecycle_options(o);
+  // --dataset is a path or a Minari dataset id; from here on o.dataset is the path it names.
+  const std::string dataset_given = o.dataset;
+  try {
+    o.dataset = resolve_minari_dataset(o.dataset).string();
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(
+        std::string(resume ? "--resume " + o.resume + ": the run's dataset " : "--dataset ") +
+        e.what());
+  }
   MinariMetadata meta;
   const Dataset data = load_minari(o.dataset, &meta);
   for (const std::string& warning : meta.warnings)
@@ -693,9 +705,13 @@ void run_train(const TrainOptions& given) {
     o.checkpoint_every = o.checkpoint_every.value_or(
         default_checkpoint_every(iterations, common_config(config).log_every));
     const AlgoConfigJson settings = algo_config_to_json(config);
-    nlohmann::json record = {{"algo", o.algo},
+    nlohmann::json record = {{"gladius_version", GLADIUS_VERSION_STRING},
+                             {"command_line", invocation_arguments()},
+                             {"started_at", invocation_started_at()},
+                             {"algo", o.algo},
                              {"preset", o.preset},
-                             {"dataset", o.dataset},
+                             {"dataset", dataset_given},
+                             {"dataset_id", meta.dataset_id},
                              {"env_id", meta.env_id},
                              {"transitions", data.size()},
                              {"obs_dim", data.obs_dim},
@@ -705,13 +721,14 @@ void run_train(const TrainOptions& given) {
                              {"run", run_options_json(recorded_options(o))}};
     if (!settings.settings.empty()) record["algo_settings"] = settings.settings;
     if (const auto* cql = std::get_if<CqlConfig>(&config)) {
-      record["cql"] = {{"alpha", cql->alpha},
+      record["cql"] = {{"alpha", float_json(cql->alpha)},
                        {"target_update_every", cql->target_update_every},
                        {"td_loss", "huber"}};
     }
     if (const auto* optidice = std::get_if<OptiDiceConfig>(&config)) {
-      record["optidice"] = {
-          {"alpha", optidice->alpha}, {"f", "soft-chi2"}, {"policy_extraction", "weighted-bc"}};
+      record["optidice"] = {{"alpha", float_json(optidice->alpha)},
+                            {"f", "soft-chi2"},
+                            {"policy_extraction", "weighted-bc"}};
     }
     write_file_atomically(out / "run.json", record.dump(2) + "\n");
   }
@@ -754,8 +771,8 @@ void register_train_command(CLI::App& app) {
   add_number_option(cmd, "--target-update-every", o->target_update_every,
                     "CQL: iterations between hard target-network updates (default 8000)");
   cmd->add_option("--dataset", o->dataset,
-                  "Minari dataset: its folder, its data/ folder or main_data.hdf5 (required "
-                  "unless --resume)");
+                  "Minari dataset: its folder, its data/ folder or main_data.hdf5, or the id of "
+                  "a dataset in the Minari datasets folder (required unless --resume)");
   cmd->add_option("--out", o->out,
                   "Run folder for metrics and checkpoints (required unless --resume)");
   cmd->add_option("--resume", o->resume,

@@ -66,7 +66,7 @@ const std::array<AlgoEntry, 3> kAlgorithms = {{
        const CqlConfig& cql = std::get<CqlConfig>(c);
        return AlgoConfigJson{
            trainer_config_to_json(cql.common),
-           {{"alpha", cql.alpha}, {"target_update_every", cql.target_update_every}}};
+           {{"alpha", float_json(cql.alpha)}, {"target_update_every", cql.target_update_every}}};
      },
      [](const nlohmann::json& config, const nlohmann::json* settings) -> AlgoConfig {
        const nlohmann::json& s = required_settings(settings, "cql");
@@ -85,7 +85,7 @@ const std::array<AlgoEntry, 3> kAlgorithms = {{
      },
      [](const AlgoConfig& c) {
        const OptiDiceConfig& o = std::get<OptiDiceConfig>(c);
-       return AlgoConfigJson{trainer_config_to_json(o.common), {{"alpha", o.alpha}}};
+       return AlgoConfigJson{trainer_config_to_json(o.common), {{"alpha", float_json(o.alpha)}}};
      },
      [](const nlohmann::json& config, const nlohmann::json* settings) -> AlgoConfig {
        const nlohmann::json& s = required_settings(settings, "optidice");

@@ -13,21 +13,27 @@ nlohmann::json trainer_config_to_json(const TrainerConfig& c) {
   nlohmann::json replicas = nlohmann::json::array();
   for (const ReplicaConfig& r : c.replicas) {
     replicas.push_back({{"seed", r.seed},
-                        {"lr_q", r.lr_q},
-                        {"lr_xi", r.lr_xi},
-                        {"lambda", r.lambda},
-                        {"debias_weight", r.debias_weight},
-                        {"huber", r.huber},
+                        {"lr_q", float_json(r.lr_q)},
+                        {"lr_xi", float_json(r.lr_xi)},
+                        {"lambda", float_json(r.lambda)},
+                        {"debias_weight", float_json(r.debias_weight)},
+                        {"huber", float_json(r.huber)},
                         {"abs_residual", r.abs_residual},
-                        {"grad_clip", r.grad_clip},
-                        {"weight_decay", r.weight_decay},
-                        {"lr_decay", r.lr_decay},
-                        {"init_bias", r.init_bias},
+                        {"grad_clip", float_json(r.grad_clip)},
+                        {"weight_decay", float_json(r.weight_decay)},
+                        {"lr_decay", float_json(r.lr_decay)},
+                        {"init_bias", float_json(r.init_bias)},
                         {"init_bias_from_data", r.init_bias_from_data}});
   }
-  return {{"gamma", c.gamma},           {"batch", c.batch},         {"iterations", c.iterations},
-          {"hidden", c.hidden},         {"init_gain", c.init_gain}, {"adam_beta1", c.adam.beta1},
-          {"adam_beta2", c.adam.beta2}, {"adam_eps", c.adam.eps},   {"log_every", c.log_every},
+  return {{"gamma", float_json(c.gamma)},
+          {"batch", c.batch},
+          {"iterations", c.iterations},
+          {"hidden", c.hidden},
+          {"init_gain", float_json(c.init_gain)},
+          {"adam_beta1", float_json(c.adam.beta1)},
+          {"adam_beta2", float_json(c.adam.beta2)},
+          {"adam_eps", float_json(c.adam.eps)},
+          {"log_every", c.log_every},
           {"replicas", replicas}};
 }
 
@@ -35,7 +41,7 @@ nlohmann::json config_to_json(const OffGladiusConfig& c) {
   nlohmann::json j = trainer_config_to_json(c);
   j["xi_steps"] = c.xi_steps;
   j["schedule"] = c.schedule == StepSchedule::kInverseTime ? "inverse_time" : "constant";
-  j["schedule_c2"] = c.schedule_c2;
+  j["schedule_c2"] = float_json(c.schedule_c2);
   return j;
 }
 

@@ -3,6 +3,7 @@
 // turn -1 into 2^64 - 1 and get<float>() 1e300 into infinity, all silently.
 #pragma once
 
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -68,6 +69,22 @@ inline float json_float(const nlohmann::json& object, const std::string& key) {
     throw std::invalid_argument(key + " is " + value.dump() + ", not a finite float");
   }
   return static_cast<float>(v);
+}
+
+// A float as a JSON number that prints as the float's shortest round-trip decimal (0.99, not
+// 0.9900000095367432, which is what the float widened to a double prints as): the double
+// nearest that decimal, which json_float reads back as the same float. Where rounding that
+// double to float would not give `v` back, `v` widened is kept, exact if long.
+inline nlohmann::json float_json(float v) {
+  if (!std::isfinite(v)) return static_cast<double>(v);
+  char text[32];
+  const auto printed = std::to_chars(text, text + sizeof text, v);
+  double shortest = 0;
+  const auto parsed = std::from_chars(text, printed.ptr, shortest);
+  if (printed.ec != std::errc() || parsed.ec != std::errc() || static_cast<float>(shortest) != v) {
+    return static_cast<double>(v);
+  }
+  return shortest;
 }
 
 inline std::string json_string(const nlohmann::json& object, const std::string& key) {

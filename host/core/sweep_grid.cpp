@@ -130,6 +130,7 @@ std::vector<SweepDataset> read_datasets(const TomlTable& root, const std::filesy
     d.env = env;
     const std::filesystem::path p = path;
     d.path = (p.is_relative() ? base / p : p).string();
+    d.given = path;
     d.label = t->contains("name") ? entry.string("name") : env;
     if (d.label.empty() || d.label.find_first_of(",/\n") != std::string::npos) {
       fail(where, "dataset.name",

@@ -16,7 +16,9 @@ namespace gladius {
 // One [[dataset]] entry: the environment it comes from ("none": no evaluation), the Minari
 // dataset to train on, and the label that run names start with (default: env).
 struct SweepDataset {
-  std::string env, path, label;
+  // `path` is the file's path joined to the grid file's folder; `given` is it as written, which
+  // names a Minari dataset id when no such file exists (DESIGN.md section 7).
+  std::string env, path, label, given;
 };
 
 // The grid as written. Empty lists (never allowed in the file) mean "the algorithm's

@@ -60,6 +60,38 @@ std::vector<double> box_bound(const json& space, const char* key, int dim, doubl
   return out;
 }
 
+// Why an observation space that is not a Box cannot be read, and how to make it one: gladius
+// trains on float vectors, which gymnasium.spaces.flatten gives for every space (one-hot for
+// discrete parts).
+std::string not_a_box_message(const json& space, const std::string& type) {
+  const std::string rewrite =
+      " and write the dataset again with observation_space = "
+      "gymnasium.spaces.flatten_space(space)";
+  if (type == "Discrete") {
+    std::string n = "n";
+    if (space.contains("n") && space["n"].is_number_integer()) n = space["n"].dump();
+    return "is a Discrete(" + n +
+           ") space; gladius trains on float vectors: one-hot the observations (observation k "
+           "becomes a float32 vector of length " +
+           n + " with 1 at index k - start, as gymnasium.spaces.flatten(space, obs) gives)" +
+           rewrite + " (a Box(0, 1, (" + n + ",), float32))";
+  }
+  if (type == "Dict" || type == "Tuple") {
+    return "is a " + type +
+           " space; gladius trains on one flat float vector per step: flatten every "
+           "observation with gymnasium.spaces.flatten(space, obs) (Box parts concatenated, "
+           "Discrete parts one-hot)" +
+           rewrite;
+  }
+  if (type == "MultiDiscrete" || type == "MultiBinary") {
+    return "is a " + type +
+           " space; gladius trains on float vectors: flatten every observation with "
+           "gymnasium.spaces.flatten(space, obs) (one-hot per component)" +
+           rewrite;
+  }
+  return "is a " + type + " space; gladius reads observations from a 1-D Box space";
+}
+
 std::string json_string_literal(const std::string& s) {
   return json(s).dump();
 }
@@ -162,19 +194,47 @@ std::string python_float_repr(double value) {
   return negative ? "-" + out : out;
 }
 
+std::string python_json_dumps(const nlohmann::ordered_json& value) {
+  switch (value.type()) {
+    case nlohmann::ordered_json::value_t::object: {
+      std::string out = "{";
+      bool first = true;
+      for (const auto& [key, member] : value.items()) {
+        if (!first) out += ", ";
+        first = false;
+        out += nlohmann::ordered_json(key).dump(-1, ' ', true) + ": " + python_json_dumps(member);
+      }
+      return out + "}";
+    }
+    case nlohmann::ordered_json::value_t::array: {
+      std::string out = "[";
+      for (std::size_t i = 0; i < value.size(); ++i) {
+        if (i > 0) out += ", ";
+        out += python_json_dumps(value[i]);
+      }
+      return out + "]";
+    }
+    case nlohmann::ordered_json::value_t::number_float:
+      return python_float_repr(value.get<double>());
+    default:
+      // Strings (ensure_ascii, as Python), integers, booleans and null print alike.
+      return value.dump(-1, ' ', true);
+  }
+}
+
 BoxSpace parse_box_space(const std::string& serialized, const std::string& origin) {
   const json space = parse_space_object(serialized, origin);
   const std::string type = space["type"].get<std::string>();
-  if (type != "Box") {
-    fail(origin, "is a " + type + " space; gladius reads observations from a 1-D Box space");
-  }
+  if (type != "Box") fail(origin, not_a_box_message(space, type));
   if (!space.contains("shape") || !space["shape"].is_array()) {
     fail(origin, "Box has no \"shape\" list");
   }
   const json& shape = space["shape"];
   if (shape.size() != 1) {
     fail(origin, "Box shape " + json_excerpt(shape) +
-                     " is not 1-D; gladius needs flat vector observations (shape [obs_dim])");
+                     " is not 1-D; gladius needs flat vector observations (shape [obs_dim]): "
+                     "reshape every observation to one row (numpy's obs.reshape(-1)) and write "
+                     "the dataset again with a Box of shape (obs_dim,)");
   }
   const std::int64_t dim = json_integer(shape[0], origin + " shape");
   if (dim <= 0 || dim > std::numeric_limits<int>::max()) {

@@ -30,6 +30,10 @@ double json_number(const nlohmann::json& value, const std::string& origin);
 // "Infinity"), so gladius-written metadata reads exactly like minari-written metadata.
 std::string python_float_repr(double value);
 
+// `value` as Python's json.dumps writes it with its default separators (", " and ": ", no
+// indent, non-ASCII escaped) and python_float_repr() floats: Minari writes metadata.json so.
+std::string python_json_dumps(const nlohmann::ordered_json& value);
+
 // The parts of gymnasium.spaces.Box that gladius uses: a 1-D float Box.
 struct BoxSpace {
   int dim = 0;
@@ -44,7 +48,9 @@ BoxSpace parse_box_space(const std::string& serialized, const std::string& origi
 int parse_discrete_space(const std::string& serialized, const std::string& origin);
 
 // Serialised like minari.serialization.serialize_space (key order and spacing included).
-// Empty low/high mean unbounded (-Infinity / Infinity per dimension).
+// Empty low/high mean unbounded (-Infinity / Infinity per dimension). Gymnasium keeps a float32
+// Box's bounds as float32, which Minari writes as the doubles they are (4.8 as
+// 4.800000190734863): the caller passes them so.
 std::string serialize_box_space(int dim, const std::vector<double>& low,
                                 const std::vector<double>& high);
 std::string serialize_discrete_space(int n);

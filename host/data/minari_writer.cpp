@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -164,6 +165,20 @@ void write_dataset(const fs::path& file, hid_t group, const char* name, hid_t fi
   }
 }
 
+// A seed above INT64_MAX is written as uint64, as h5py writes a Python int that large.
+void write_seed_attribute(const fs::path& file, hid_t object, std::uint64_t seed) {
+  if (seed <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+    write_int64_attribute(file, object, "seed", static_cast<std::int64_t>(seed));
+    return;
+  }
+  Hid space(H5Screate(H5S_SCALAR));
+  errno = 0;
+  Hid attr(H5Acreate2(object, "seed", H5T_STD_U64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT));
+  if (!attr || H5Awrite(attr.get(), H5T_NATIVE_UINT64, &seed) < 0) {
+    fail_write(file, "cannot write attribute seed");
+  }
+}
+
 void write_hdf5(const fs::path& path, const std::vector<Episode>& episodes, int obs_dim) {
   Hid file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
   if (!file) fail("cannot create " + path.string() + " (is the folder writable?)");
@@ -175,8 +190,9 @@ void write_hdf5(const fs::path& path, const std::vector<Episode>& episodes, int 
     errno = 0;
     Hid group(H5Gcreate2(file.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
     if (!group) fail_write(path, "cannot create group " + name);
-    // The attributes minari's HDF5Storage.update_episodes writes (no seed: gladius doesn't know).
+    // The attributes minari's HDF5Storage.update_episodes writes, in its order.
     write_int64_attribute(path, group.get(), "id", static_cast<std::int64_t>(e));
+    if (ep.seed) write_seed_attribute(path, group.get(), *ep.seed);
     write_int64_attribute(path, group.get(), "total_steps", ep.length());
     const auto t = static_cast<hsize_t>(ep.length());
     write_dataset(path, group.get(), "observations", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
@@ -189,6 +205,11 @@ void write_hdf5(const fs::path& path, const std::vector<Episode>& episodes, int 
                   ep.terminations.data());
     write_dataset(path, group.get(), "truncations", bool_type.get(), bool_type.get(), {t},
                   ep.truncations.data());
+    // Minari stores each step's info dict here; the environments gladius ports return none, so
+    // it is empty, as minari writes it for them.
+    errno = 0;
+    Hid infos(H5Gcreate2(group.get(), "infos", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    if (!infos) fail_write(path, "cannot create group " + name + "/infos");
   }
   errno = 0;
   if (file.close() < 0) fail_write(path, "cannot finish writing the file");
@@ -202,11 +223,13 @@ std::string metadata_text(const std::vector<Episode>& episodes, const MinariMeta
     steps += ep.length();
     for (double r : ep.rewards) return_sum += r;
   }
-  // Minari's key order; ordered_json keeps it so the file diffs cleanly against minari's own.
+  // The keys minari.create_dataset_from_buffers writes, in its order, and in its spelling
+  // (Python's json.dump), so the file reads as one minari wrote; optional ones only when given.
   nlohmann::ordered_json j;
   j["total_episodes"] = static_cast<std::int64_t>(episodes.size());
   j["total_steps"] = steps;
   j["data_format"] = "hdf5";
+  j["jpeg_encoding"] = true;  // Minari's default; it applies to image spaces only
   j["observation_space"] =
       data_detail::serialize_box_space(meta.obs_dim, meta.obs_low, meta.obs_high);
   j["action_space"] = data_detail::serialize_discrete_space(meta.num_actions);
@@ -216,11 +239,17 @@ std::string metadata_text(const std::vector<Episode>& episodes, const MinariMeta
     j["env_spec"] = data_detail::env_spec_json(meta.env_id);
   }
   j["dataset_id"] = meta.dataset_id;
+  if (!meta.code_permalink.empty()) j["code_permalink"] = meta.code_permalink;
+  if (!meta.author.empty()) j["author"] = meta.author;
+  if (!meta.author_email.empty()) j["author_email"] = meta.author_email;
+  if (!meta.algorithm_name.empty()) j["algorithm_name"] = meta.algorithm_name;
+  if (!meta.description.empty()) j["description"] = meta.description;
   j["minari_version"] = kMinariVersion;
   j["dataset_size"] = dataset_size_mb;
-  // Recomputed rather than copied from `meta`, so it always describes the episodes written.
+  // gladius's own, beside Minari's (Minari ignores keys it does not know). Recomputed rather
+  // than copied from `meta`, so it always describes the episodes written.
   j["mean_episode_return"] = return_sum / static_cast<double>(episodes.size());
-  return j.dump(2) + "\n";
+  return data_detail::python_json_dumps(j);
 }
 
 }  // namespace

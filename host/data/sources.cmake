@@ -5,6 +5,7 @@ set(gladius_data_sources
   data/hdf5_types.cpp
   data/hdf5_vlen_reference.cpp
   data/hdf5_storage.cpp
+  data/minari_location.cpp
   data/minari_reader.cpp
   data/minari_spaces.cpp
   data/minari_writer.cpp

@@ -20,6 +20,17 @@ double wrap(double x, double low, double high) {
 
 }  // namespace
 
+// Gymnasium: high = [1, 1, 1, 1, MAX_VEL_1, MAX_VEL_2] as float32, low = -high.
+std::vector<float> Acrobot::observation_high() const {
+  return {1.0f, 1.0f, 1.0f, 1.0f, static_cast<float>(kMaxVel1), static_cast<float>(kMaxVel2)};
+}
+
+std::vector<float> Acrobot::observation_low() const {
+  std::vector<float> low = observation_high();
+  for (float& v : low) v = -v;
+  return low;
+}
+
 std::vector<double> Acrobot::state() const {
   return {state_.begin(), state_.end()};
 }

@@ -33,6 +33,8 @@ class Acrobot final : public Env {
   int observation_dim() const override { return kObservationDim; }
   int num_actions() const override { return static_cast<int>(kAvailTorque.size()); }
   int max_episode_steps() const override { return kMaxEpisodeSteps; }
+  std::vector<float> observation_low() const override;
+  std::vector<float> observation_high() const override;
   std::vector<double> state() const override;
 
  protected:

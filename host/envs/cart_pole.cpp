@@ -1,10 +1,23 @@
 #include "host/envs/cart_pole.hpp"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
 namespace gladius::envs {
+
+// Gymnasium: high = [2 x_threshold, inf, 2 theta_threshold, inf] as float32, low = -high.
+std::vector<float> CartPole::observation_high() const {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  return {static_cast<float>(kXThreshold * 2), kInf, static_cast<float>(kThetaThreshold * 2), kInf};
+}
+
+std::vector<float> CartPole::observation_low() const {
+  std::vector<float> low = observation_high();
+  for (float& v : low) v = -v;
+  return low;
+}
 
 std::vector<double> CartPole::state() const {
   return {state_.begin(), state_.end()};

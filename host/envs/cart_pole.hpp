@@ -29,6 +29,8 @@ class CartPole final : public Env {
   int observation_dim() const override { return kStateDim; }
   int num_actions() const override { return 2; }
   int max_episode_steps() const override { return kMaxEpisodeSteps; }
+  std::vector<float> observation_low() const override;
+  std::vector<float> observation_high() const override;
   std::vector<double> state() const override;
 
  protected:

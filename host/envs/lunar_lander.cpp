@@ -1,6 +1,8 @@
 #include "host/envs/lunar_lander.hpp"
 
 #include <cmath>
+#include <numbers>
+#include <vector>
 
 namespace gladius::envs {
 namespace {
@@ -23,6 +25,17 @@ LunarLander::LunarLander() = default;
 // The world (and with it every body) goes before the listener it points at.
 LunarLander::~LunarLander() {
   world_.reset();
+}
+
+// Gymnasium's bounds: positions within 2.5, velocities within 10 (5x the rated speed), the
+// angle within 2 pi, the leg contacts in [0, 1] (their low is -0.0, as Gymnasium writes it).
+std::vector<float> LunarLander::observation_low() const {
+  return {-2.5f,  -2.5f, -10.0f, -10.0f, static_cast<float>(-2 * std::numbers::pi),
+          -10.0f, -0.0f, -0.0f};
+}
+
+std::vector<float> LunarLander::observation_high() const {
+  return {2.5f, 2.5f, 10.0f, 10.0f, static_cast<float>(2 * std::numbers::pi), 10.0f, 1.0f, 1.0f};
 }
 
 void LunarLander::BeginContact(b2Contact* contact) {

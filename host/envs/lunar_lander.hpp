@@ -51,6 +51,8 @@ class LunarLander final : public Env, private b2ContactListener {
   int observation_dim() const override { return kObservationDim; }
   int num_actions() const override { return 4; }
   int max_episode_steps() const override { return kMaxEpisodeSteps; }
+  std::vector<float> observation_low() const override;
+  std::vector<float> observation_high() const override;
 
  protected:
   std::vector<float> reset_physics(std::optional<std::uint64_t> seed) override;

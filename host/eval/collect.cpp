@@ -31,6 +31,7 @@ CollectedEpisodes collect_episodes(std::string_view env_id, BatchPolicy& policy,
     }
     Episode& e = episodes[static_cast<std::size_t>(k)];
     e.observations.assign(first.begin(), first.end());
+    e.seed = first_seed + static_cast<std::uint64_t>(k);  // run_episodes' reset(seed + k)
   };
   hooks.on_step = [&](const eval::StepRecord& r) {
     Episode& e = episodes[static_cast<std::size_t>(r.episode)];

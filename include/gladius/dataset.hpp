@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,9 @@ struct Episode {
   std::vector<double> rewards;
   std::vector<std::uint8_t> terminations;
   std::vector<std::uint8_t> truncations;
+  // The seed the episode was reset with, written as the episode's `seed` attribute as Minari
+  // does; none when unknown.
+  std::optional<std::uint64_t> seed;
   std::int64_t length() const { return static_cast<std::int64_t>(actions.size()); }
 };
 
@@ -50,6 +54,13 @@ struct MinariMetadata {
   // unbounded). Empty when writing means unbounded, as for CartPole's velocities.
   std::vector<double> obs_low;
   std::vector<double> obs_high;
+  // What `minari show` displays; empty fields are left out of metadata.json, as Minari leaves
+  // out what it was not given.
+  std::string algorithm_name;
+  std::vector<std::string> author;
+  std::vector<std::string> author_email;
+  std::string code_permalink;
+  std::string description;
   // What load_minari noticed but did not refuse, one sentence each naming the file (e.g.
   // observations outside obs_low/obs_high, which Minari does not enforce). Not written.
   std::vector<std::string> warnings;
@@ -63,9 +74,30 @@ struct MinariMetadata {
 Dataset load_minari(const std::filesystem::path& path, MinariMetadata* metadata = nullptr);
 
 // Writes episodes in the Minari 0.5 layout under `dataset_dir` (data/main_data.hdf5 and
-// metadata.json), each file through a temporary and a rename.
+// metadata.json, as minari.create_dataset_from_buffers writes them: an `infos` group and the
+// `id`, `total_steps` and, when known, `seed` attributes per episode; metadata.json with
+// Minari's keys in Minari's order), each file through a temporary and a rename.
 void save_minari(const std::filesystem::path& dataset_dir, const std::vector<Episode>& episodes,
                  const MinariMetadata& metadata);
+
+// Where Minari keeps its local datasets: $MINARI_DATASETS_PATH when set (and not empty), else
+// ~/.minari/datasets, as minari.storage.get_dataset_path resolves it. Throws
+// std::runtime_error when neither MINARI_DATASETS_PATH nor HOME is set.
+std::filesystem::path minari_datasets_path();
+
+// Throws std::invalid_argument unless `id` is a dataset id Minari accepts:
+// [namespace/...]name-v<version>, each part of letters, digits, '_' and '-'.
+void check_minari_dataset_id(const std::string& id);
+
+// What a command's --dataset names: an existing path is itself (a dataset folder, its data/
+// folder or main_data.hdf5); anything else is read as a Minari dataset id and resolved under
+// minari_datasets_path(), as minari.load_dataset(id) does. Throws std::runtime_error naming both
+// places looked in when neither holds a dataset.
+std::filesystem::path resolve_minari_dataset(const std::string& path_or_id);
+
+// Writes the namespace_metadata.json files Minari keeps in each namespace folder of `id` under
+// `root` (an empty JSON object where there is none), so minari's namespace listing knows them.
+void write_minari_namespaces(const std::filesystem::path& root, const std::string& id);
 
 // Flattens episodes into transitions (s_t, a_t, r_t, s_{t+1}, term_t, trunc_t), in episode
 // order. Throws std::invalid_argument naming the episode and field when an episode's arrays

@@ -43,6 +43,10 @@ class Env {
   virtual int observation_dim() const = 0;
   virtual int num_actions() const = 0;
   virtual int max_episode_steps() const = 0;
+  // The bounds of Gymnasium's observation_space Box, per dimension, as the float32 values
+  // Gymnasium holds (+-infinity where unbounded), so a dataset records the space Gymnasium has.
+  virtual std::vector<float> observation_low() const = 0;
+  virtual std::vector<float> observation_high() const = 0;
 
   // Physical state in Gymnasium's layout (env.unwrapped.state): CartPole (x, x_dot, theta,
   // theta_dot), Acrobot (theta1, theta2, dtheta1, dtheta2). set_state() is allowed during an

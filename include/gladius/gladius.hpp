@@ -13,6 +13,7 @@
 #include "gladius/evaluation.hpp"
 #include "gladius/mlp.hpp"
 #include "gladius/network.hpp"
+#include "gladius/network_export.hpp"
 #include "gladius/off_gladius_config.hpp"
 #include "gladius/off_gladius_presets.hpp"
 #include "gladius/off_gladius_trainer.hpp"
