@@ -100,6 +100,17 @@ class Gladius {
   int status_ = 0;
 };
 
+// run.json without what names the invocation rather than the run (the command line, naming
+// each run's own folder, and the start time), which differ between any two runs; every other
+// byte must match.
+std::string run_record_without_invocation(const fs::path& file) {
+  nlohmann::json record = nlohmann::json::parse(read_text(file));
+  EXPECT_TRUE(record.contains("command_line") && record.contains("started_at")) << file;
+  record.erase("command_line");
+  record.erase("started_at");
+  return record.dump(2);
+}
+
 // Rows of a metrics CSV without the wall-time columns (it_per_s, elapsed_s), which differ between
 // any two runs; everything else must match bit for bit (the values are printed exactly as the
 // floats were).
@@ -458,7 +469,8 @@ TEST_F(RunLifecycle, ResumeEqualsTheUninterruptedRunBitForBit) {
         << "the final checkpoints differ";
     EXPECT_EQ(metrics_without_timing(out / "metrics.csv"),
               metrics_without_timing(whole / "metrics.csv"));
-    EXPECT_EQ(read_text(out / "run.json"), read_text(whole / "run.json"));
+    EXPECT_EQ(run_record_without_invocation(out / "run.json"),
+              run_record_without_invocation(whole / "run.json"));
     // The same latest 3 kept: the stop's extra checkpoint has been pruned like any other.
     EXPECT_EQ(checkpoint_names(out), checkpoint_names(whole));
   }
