@@ -74,14 +74,18 @@ inline float json_float(const nlohmann::json& object, const std::string& key) {
 // A float as a JSON number that prints as the float's shortest round-trip decimal (0.99, not
 // 0.9900000095367432, which is what the float widened to a double prints as): the double
 // nearest that decimal, which json_float reads back as the same float. Where rounding that
-// double to float would not give `v` back, `v` widened is kept, exact if long.
+// double to float would not give `v` back, or json_float would refuse it, `v` widened is kept,
+// exact if long.
 inline nlohmann::json float_json(float v) {
   if (!std::isfinite(v)) return static_cast<double>(v);
   char text[32];
   const auto printed = std::to_chars(text, text + sizeof text, v);
   double shortest = 0;
   const auto parsed = std::from_chars(text, printed.ptr, shortest);
-  if (printed.ec != std::errc() || parsed.ec != std::errc() || static_cast<float>(shortest) != v) {
+  // Near FLT_MAX the shortest decimal can lie above it (3.4028235e+38), which json_float
+  // refuses as out of range: those keep the exact widening too.
+  if (printed.ec != std::errc() || parsed.ec != std::errc() || static_cast<float>(shortest) != v ||
+      std::fabs(shortest) > std::numeric_limits<float>::max()) {
     return static_cast<double>(v);
   }
   return shortest;

@@ -159,10 +159,9 @@ TEST(MinariLayout, EpisodesCarrySeedsAndInfos) {
       H5Tclose(type);
       H5Aclose(attr);
     }
-    H5O_info2_t info;
-    ASSERT_GE(H5Oget_info_by_name3(group, "infos", &info, H5O_INFO_BASIC, H5P_DEFAULT), 0);
-    EXPECT_EQ(info.type, H5O_TYPE_GROUP);
     const hid_t infos = H5Gopen2(group, "infos", H5P_DEFAULT);
+    ASSERT_GE(infos, 0) << name << "/infos";
+    EXPECT_EQ(H5Iget_type(infos), H5I_GROUP);
     H5G_info_t members;
     H5Gget_info(infos, &members);
     EXPECT_EQ(members.nlinks, 0u) << "the ported environments return empty info dicts";
