@@ -1,10 +1,10 @@
 // gladius export: one replica's network of a checkpoint as safetensors, ONNX or npz, so that a
 // trained Q network runs outside gladius (DESIGN.md section 7). The file is written through a
 // temporary and a rename, so a failure leaves no partial file.
+#include <charconv>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -27,10 +27,11 @@ struct ExportOptions {
   bool force = false;
 };
 
+// The float's shortest round-trip decimal, so the metadata says exactly what the run used.
 std::string float_text(float v) {
-  std::ostringstream text;
-  text << v;
-  return text.str();
+  char text[32];
+  const auto printed = std::to_chars(text, text + sizeof text, v);
+  return std::string(text, printed.ptr);
 }
 
 void run_export(const ExportOptions& o) {
