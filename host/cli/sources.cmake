@@ -11,9 +11,11 @@ set(gladius_train_run_sources
   cli/divergence_check.cpp
   cli/run_record.cpp
   cli/run_checkpoint.cpp
+  cli/invocation.cpp
 )
 set(gladius_cli_sources
   cli/main.cpp
+  cli/export_command.cpp
   cli/csv_matrix.cpp
   cli/q_command.cpp
   cli/tabular_command.cpp

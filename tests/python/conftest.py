@@ -7,11 +7,12 @@ or `gladius` on PATH (pip install . puts it there).
 """
 
 import os
-import shutil
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
+from cli_runner import gladius_path
 
 CARTPOLE_ID = "cartpole/noisy-controller-v0"
 
@@ -83,10 +84,8 @@ def trained_run(cartpole, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def gladius_cli():
-    path = os.environ.get("GLADIUS_CLI") or shutil.which("gladius")
-    if not path:
-        pytest.fail(
-            "the gladius driver is needed to compare with its output: set GLADIUS_CLI to it, "
-            "or put `gladius` on PATH (pip install . does)"
-        )
+    path = gladius_path()
+    if not os.access(path, os.X_OK):
+        pytest.fail(f"the gladius driver is needed to compare with its output: none at {path}; "
+                    "set GLADIUS_CLI to it, or put `gladius` on PATH (pip install . does)")
     return path

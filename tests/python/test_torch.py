@@ -8,7 +8,7 @@ torch = pytest.importorskip(
     "torch", reason="torch is not installed: the DLPack and state_dict tests need it"
 )
 
-import gladius  # noqa: E402
+import gladius  # noqa: E402,F401  (import errors surface here, before the fixtures use it)
 
 
 def as_numpy(tensor):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import gladius
-from conftest import SMALL, TINY
+from conftest import TINY
 
 
 def read_metrics_csv(folder):
