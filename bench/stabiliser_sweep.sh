@@ -34,9 +34,10 @@ fi
 
 # name env flags: one trainer each, its list flags forming the replica grid.
 # acro and ll follow docs/REPRODUCTION.md §2.5: from the reward level, whether a diminishing
-# step size or a slower xi (a slower lagged target) keeps the early peak to the run's end.
+# step size keeps the early peak to the run's end, with the paper's xi step and a faster one (a
+# slower xi lets Q diverge: §2.5).
 grids=(
-  "acro Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,3e-4,1e-3 --lr-xi 3e-5,3e-4 --seeds 3"
+  "acro Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,1e-3,3e-3 --lr-xi 3e-4,3e-3 --seeds 3"
   "ll LunarLander-v3 --debias-weight 0,1 --init-bias 0,auto --lr-decay 0,1e-3 --seeds 3"
   "acro-init Acrobot-v1 --debias-weight 0,0.5,1 --init-bias 0,auto --lr-xi 3e-4,3e-3 --seeds 3"
   "ll-huber LunarLander-v3 --debias-weight 0,1 --init-bias 0,auto --huber 0,1 --seeds 3"
