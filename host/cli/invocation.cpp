@@ -5,7 +5,7 @@
 namespace gladius::cli {
 namespace {
 
-// Written once in main(), before any command runs, and only read after.
+// Written before a command or a Python training run starts, and only read while it runs.
 std::vector<std::string>& arguments() {
   static std::vector<std::string> value;
   return value;

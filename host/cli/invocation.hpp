@@ -7,7 +7,8 @@
 
 namespace gladius::cli {
 
-// Called once by main() before the arguments are parsed.
+// Called by main() before the arguments are parsed, and by each gladius.train call from Python
+// (with the flags its keywords became).
 void record_invocation(int argc, const char* const* argv);
 
 // The command line as given, argv[0] included (empty before record_invocation).

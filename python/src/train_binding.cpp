@@ -26,6 +26,7 @@
 
 #include "bindings.hpp"
 #include "gladius/backend.hpp"
+#include "host/cli/invocation.hpp"
 #include "host/cli/stop_signal.hpp"
 #include "host/cli/train_run.hpp"
 #include "numpy_arrays.hpp"
@@ -156,6 +157,8 @@ nb::dict train(const std::vector<std::string>& args, nb::object callback, bool v
     throw std::invalid_argument(e.what());
   }
   cli::check_train_options(app, options);
+  // run.json records the call as the flags it became, and when it started.
+  cli::record_invocation(static_cast<int>(argv.size()), argv.data());
   const std::string run_folder = options.resume.empty() ? options.out : options.resume;
 
   PythonStdoutBuffer python_stdout;

@@ -5,6 +5,7 @@ import csv
 import json
 import math
 import os
+import re
 import shutil
 
 import numpy as np
@@ -50,6 +51,11 @@ def test_run_knows_its_folder_settings_and_checkpoint(trained_run, cartpole):
     assert trained_run.record["transitions"] == cartpole.steps
     assert trained_run.record["config"]["hidden"] == [64, 64]
     assert trained_run.record["config"]["iterations"] == 400
+    # The call is recorded as the flags its keywords became, with its start time.
+    command = trained_run.record["command_line"]
+    assert command[0] == "gladius.train" and "--iters" in command
+    assert command[command.index("--iters") + 1] == "400"
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", trained_run.record["started_at"])
     assert trained_run.checkpoint.name == "checkpoint-400.gckpt"
     model = trained_run.load()
     assert model.iteration == 400 and model.replicas == 2
