@@ -116,8 +116,10 @@ def test_the_gil_is_released_while_training(cartpole, tmp_path):
         start = time.perf_counter()
         try:
             # One log point, at the end: no callback or progress line takes the GIL before.
-            result["run"] = gladius.train(cartpole.path, out=tmp_path, iters=20_000,
-                                          **dict(SETTINGS, seeds=1, log_every=20_000))
+            # 100k iterations: a second or more even on a fast idle machine, long against the
+            # scheduler's time slices, so that a held GIL would show as one long wait.
+            result["run"] = gladius.train(cartpole.path, out=tmp_path, iters=100_000,
+                                          **dict(SETTINGS, seeds=1, log_every=100_000))
         finally:
             result["seconds"] = time.perf_counter() - start
             finished.set()
@@ -131,7 +133,7 @@ def test_the_gil_is_released_while_training(cartpole, tmp_path):
         longest_wait = max(longest_wait, now - last)
         last = now
     worker.join()
-    assert result["run"].metrics["iteration"][-1] == 20_000
+    assert result["run"].metrics["iteration"][-1] == 100_000
     # Released, this loop runs all through the run, waiting only on the scheduler; held, it
     # would wait the whole run at once.
     assert result["seconds"] > 0.5
