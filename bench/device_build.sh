@@ -31,11 +31,11 @@ done
 mkdir -p "$build/libs"
 # The base system of the GPU machine: glibc and the loader; libcuda comes from its driver.
 base='^(linux-vdso|ld-linux|libc\.|libm\.|libdl\.|libpthread\.|librt\.|libresolv\.|libcuda\.)'
-# Everything but build-device/libs itself.
-binaries=$(find "$build" -maxdepth 3 -path "$build/libs" -prune -o -type f -perm -u+x \( \
+# Only where this build puts them: other folders under build-device/ may hold other builds
+# (a VARIANT for bench/device_run.sh), whose libgladius must not replace this one's.
+binaries=$(find "$build" "$build/tests" "$build/bench" -maxdepth 1 -type f -perm -u+x \( \
   -name 'gladius' -o -name 'gladius_*_tests' -o -name 'gladius_*_bench' \) -print)
-gladius_libs=$(find "$build" -maxdepth 3 -path "$build/libs" -prune -o -type f \
-  -name 'libgladius.so*' -print)
+gladius_libs=$(find "$build/host" -maxdepth 1 -type f -name 'libgladius.so*' -print)
 binaries="$binaries $gladius_libs"
 for bin in $binaries; do
   ldd "$bin" | awk '/=> \// {print $1, $3}' | while read -r name path; do
