@@ -470,7 +470,9 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
         log_out << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
                 << o.eval_policy << ", " << o.eval_episodes << " episodes)";
       }
-      log_out << "\n";
+      // Flushed at once: a run's log is most often a file followed with tail -f (nohup,
+      // a batch job), where a buffered stream shows nothing for many log intervals.
+      log_out << "\n" << std::flush;
       if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
         throw std::runtime_error("training diverged " +
                                  (logged_iteration + 1 == m.iteration

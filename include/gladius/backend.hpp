@@ -102,8 +102,9 @@ class Backend {
   virtual void release(void* data) noexcept = 0;
 };
 
-// The CPU backend (Eigen; OpenMP threads). `threads` = 0 uses OpenMP's default (all cores, or
-// OMP_NUM_THREADS).
+// The CPU backend: its own AVX2 + FMA kernels (portable ones elsewhere) on one thread pool
+// (docs/DESIGN.md section 4). `threads` = 0 takes OpenMP's count: the cores this process may
+// run on, or OMP_NUM_THREADS.
 std::unique_ptr<Backend> make_cpu_backend(int threads = 0);
 // The CUDA backend on `device`; throws std::runtime_error when gladius was built without CUDA
 // or no usable GPU is present (the message says which).

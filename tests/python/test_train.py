@@ -230,3 +230,17 @@ def test_resume_continues_a_stopped_run(cartpole, tmp_path):
     ).read_bytes()
     with open(tmp_path / "cut" / "run.json") as f:
         assert json.load(f)["config"] == whole.record["config"]
+
+
+@pytest.mark.skipif(not gladius.cuda_available(),
+                    reason="this build has no CUDA backend or no usable GPU is present")
+def test_the_cuda_backend_trains_as_the_cpu_backend(cartpole, tmp_path):
+    settings = dict(seeds=2, iters=40, verbose=False, **dict(TINY, log_every=10))
+    cuda = gladius.train(cartpole.path, backend="cuda", out=tmp_path / "cuda", **settings)
+    cpu = gladius.train(cartpole.path, backend="cpu", out=tmp_path / "cpu", **settings)
+    assert cuda.record["backend"].startswith("cuda") and cpu.record["backend"].startswith("cpu")
+    # The same batches and the same math; float32 sums in another order, which training
+    # amplifies step by step: tight at the first log point, looser after.
+    np.testing.assert_allclose(cuda.metrics["descent_loss"][0], cpu.metrics["descent_loss"][0],
+                               rtol=1e-3)
+    np.testing.assert_allclose(cuda.metrics["mean_q"], cpu.metrics["mean_q"], rtol=2e-2, atol=1e-3)
