@@ -19,7 +19,7 @@ import statistics
 import sys
 
 SETTING = ["lr_q", "lr_xi", "lambda", "debias_weight", "huber", "abs_residual", "grad_clip",
-           "weight_decay", "lr_decay", "init_bias"]
+           "weight_decay", "lr_decay", "init_bias", "average_q"]
 
 
 def dataset_mean(root, env):

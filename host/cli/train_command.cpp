@@ -72,6 +72,7 @@ namespace fs = std::filesystem;
 // The stabiliser flags, each a comma-separated list that joins the replica grid.
 struct StabiliserLists {
   std::vector<float> debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay;
+  std::vector<float> average_q;
   std::vector<std::optional<float>> init_bias;  // nullopt: "auto", from the dataset
   bool any = false;
 };
@@ -85,13 +86,18 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
   };
   l.debias_weight = list(o.debias_weight, "--debias-weight", base.debias_weight);
   l.huber = list(o.huber, "--huber", base.huber);
-  l.abs_residual = list(o.abs_residual, "--abs-residual", base.abs_residual ? 1.0f : 0.0f);
-  for (float v : l.abs_residual) {
-    if (v != 0 && v != 1) {
-      throw std::invalid_argument("--abs-residual '" + o.abs_residual +
-                                  "' is invalid: expected 0 (off) or 1 (on), comma-separated");
+  auto switches = [&](const std::string& text, const char* flag, bool fallback) {
+    std::vector<float> values = list(text, flag, fallback ? 1.0f : 0.0f);
+    for (float v : values) {
+      if (v != 0 && v != 1) {
+        throw std::invalid_argument(std::string(flag) + " '" + text +
+                                    "' is invalid: expected 0 (off) or 1 (on), comma-separated");
+      }
     }
-  }
+    return values;
+  };
+  l.abs_residual = switches(o.abs_residual, "--abs-residual", base.abs_residual);
+  l.average_q = switches(o.average_q, "--average-q", base.average_q);
   l.grad_clip = list(o.grad_clip, "--grad-clip", base.grad_clip);
   l.weight_decay = list(o.weight_decay, "--weight-decay", base.weight_decay);
   l.lr_decay = list(o.lr_decay, "--lr-decay", base.lr_decay);
@@ -139,6 +145,13 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
   if (o.log_every) c.log_every = *o.log_every;
   if (!o.hidden.empty()) c.hidden = parse_hidden(o.hidden, "--hidden");
   if (o.schedule_c2) c.schedule_c2 = *o.schedule_c2;
+  if (o.average_window) {
+    if (algo != Algo::kOffGladius) {
+      throw std::invalid_argument(
+          "--average-window is an Off-GLADIUS option; it needs --algo off-gladius");
+    }
+    c.average_window = *o.average_window;
+  }
   if (o.schedule == "constant") c.schedule = StepSchedule::kConstant;
   if (o.schedule == "inverse_time") c.schedule = StepSchedule::kInverseTime;
 
@@ -147,8 +160,8 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
   const StabiliserLists stab = parse_stabilisers(o, base);
   if (stab.any && algo != Algo::kOffGladius) {
     throw std::invalid_argument(
-        "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay, --lr-decay and "
-        "--init-bias are Off-GLADIUS options; they need --algo off-gladius");
+        "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay, --lr-decay, "
+        "--init-bias and --average-q are Off-GLADIUS options; they need --algo off-gladius");
   }
   const bool grid =
       !o.lr_q.empty() || !o.lr_xi.empty() || !o.lambda.empty() || o.seeds || o.seed || stab.any;
@@ -190,6 +203,7 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
     expand(stab.grad_clip, [](ReplicaConfig& r, float v) { r.grad_clip = v; });
     expand(stab.weight_decay, [](ReplicaConfig& r, float v) { r.weight_decay = v; });
     expand(stab.lr_decay, [](ReplicaConfig& r, float v) { r.lr_decay = v; });
+    expand(stab.average_q, [](ReplicaConfig& r, float v) { r.average_q = v != 0; });
     expand(stab.init_bias, [](ReplicaConfig& r, const std::optional<float>& v) {
       r.init_bias_from_data = !v.has_value();
       r.init_bias = v.value_or(0.0f);
@@ -262,7 +276,8 @@ class MetricsLog {
   static std::string csv_header(int num_actions) {
     std::string header =
         "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
-        "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,td_term,"
+        "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,average_q,"
+        "td_term,"
         "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
     for (int a = 0; a < num_actions; ++a) header += "greedy_a" + std::to_string(a) + ',';
     return header + "it_per_s,elapsed_s,eval_return,eval_std\n";
@@ -291,6 +306,7 @@ class MetricsLog {
                                {"weight_decay", rc.weight_decay},
                                {"lr_decay", rc.lr_decay},
                                {"init_bias", init_bias_text(rc)},
+                               {"average_q", rc.average_q},
                                {"it_per_s", it_per_s},
                                {"elapsed_s", elapsed},
                                {"eval_return", e ? nlohmann::json(e->mean) : nlohmann::json()},
@@ -310,7 +326,7 @@ class MetricsLog {
              << ',' << rc.lambda << ',' << m.descent_loss[r] << ',' << m.ascent_loss[r] << ','
              << m.mean_q[r] << ',' << rc.debias_weight << ',' << rc.huber << ','
              << (rc.abs_residual ? 1 : 0) << ',' << rc.grad_clip << ',' << rc.weight_decay << ','
-             << rc.lr_decay << ',' << init_bias_text(rc) << ',';
+             << rc.lr_decay << ',' << init_bias_text(rc) << ',' << (rc.average_q ? 1 : 0) << ',';
         if (probe) {
           out_ << m.td_term[r] << ',' << m.debias_term[r] << ',' << m.negative_rows[r] << ','
                << m.max_abs_q[r] << ',' << probe->q_grad_norm[r] << ',' << probe->xi_grad_norm[r]
@@ -800,6 +816,11 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
                  "reward / (1 - gamma) (0: the paper; list: grid)");
   cmd.add_option("--lr-decay", o.lr_decay,
                  "Decay k of both step sizes, lr / (1 + k t) (0: off; list: grid)");
+  cmd.add_option("--average-q", o.average_q,
+                 "1: act (evaluate, checkpoint first, print) with the mean of Q over the last "
+                 "--average-window iterations instead of the last Q (0: off; list: grid)");
+  add_number_option(&cmd, "--average-window", o.average_window,
+                    "Iterations per window of --average-q (default 1000)");
   add_number_option(&cmd, "--seed", o.seed, "Seed (first seed with --seeds)");
   add_number_option(&cmd, "--seeds", o.seeds, "Train this many seeds at once as replicas");
   add_number_option(&cmd, "--log-every", o.log_every, "Iterations between metric reads");

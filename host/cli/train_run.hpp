@@ -24,13 +24,14 @@ struct TrainOptions {
   std::string dataset, out, config, backend = "cpu", hidden, lr_q, lr_xi, lambda;
   std::string metrics_format = "csv", schedule, preset = "paper";
   std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay, init_bias;
+  std::string average_q;
   std::string env, eval_policy = "greedy", algo = "off-gladius";
   std::optional<float> cql_alpha, optidice_alpha;
   std::optional<std::int64_t> target_update_every;
   std::int64_t eval_every = 1000;
   int eval_episodes = 10;
   std::uint64_t eval_seed = 0;
-  std::optional<std::int64_t> iterations, log_every;
+  std::optional<std::int64_t> iterations, log_every, average_window;
   std::optional<int> xi_steps, batch, seeds;
   std::optional<float> gamma, schedule_c2;
   std::optional<std::uint64_t> seed;

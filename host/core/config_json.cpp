@@ -23,7 +23,8 @@ nlohmann::json trainer_config_to_json(const TrainerConfig& c) {
                         {"weight_decay", float_json(r.weight_decay)},
                         {"lr_decay", float_json(r.lr_decay)},
                         {"init_bias", float_json(r.init_bias)},
-                        {"init_bias_from_data", r.init_bias_from_data}});
+                        {"init_bias_from_data", r.init_bias_from_data},
+                        {"average_q", r.average_q}});
   }
   return {{"gamma", float_json(c.gamma)},
           {"batch", c.batch},
@@ -42,6 +43,7 @@ nlohmann::json config_to_json(const OffGladiusConfig& c) {
   j["xi_steps"] = c.xi_steps;
   j["schedule"] = c.schedule == StepSchedule::kInverseTime ? "inverse_time" : "constant";
   j["schedule_c2"] = float_json(c.schedule_c2);
+  j["average_window"] = c.average_window;
   return j;
 }
 
@@ -92,6 +94,7 @@ TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
     optional_float("lr_decay", r.lr_decay);
     optional_float("init_bias", r.init_bias);
     optional_bool("init_bias_from_data", r.init_bias_from_data);
+    optional_bool("average_q", r.average_q);
     c.replicas.push_back(r);
   }
   return c;
@@ -109,6 +112,12 @@ OffGladiusConfig config_from_json(const nlohmann::json& j) {
   }
   c.schedule = schedule == "inverse_time" ? StepSchedule::kInverseTime : StepSchedule::kConstant;
   c.schedule_c2 = json_float(j, "schedule_c2");
+  // Iterate averaging came later: a record without it ran no replica that averages.
+  if (j.is_object() && j.contains("average_window")) {
+    c.average_window =
+        json_integer<std::int64_t>(j, "average_window", std::numeric_limits<std::int64_t>::min(),
+                                   std::numeric_limits<std::int64_t>::max());
+  }
   return c;
 }
 

@@ -35,6 +35,7 @@ enum Counter : int { kIteration = 0, kQStep = 1, kNumCounters = 2 };
 
 void CqlConfig::validate() const {
   common.validate();
+  common.refuse_off_gladius_options("cql");
   if (!std::isfinite(alpha) || alpha < 0.0f) {
     throw std::invalid_argument("cql alpha must be finite and >= 0 (got " + std::to_string(alpha) +
                                 ")");

@@ -28,6 +28,8 @@ void OffGladiusConfig::validate() const {
         "at most " + str(kMaxRowsPerIteration) + " rows sampled per iteration");
   check(std::isfinite(schedule_c2) && schedule_c2 >= 0, "schedule_c2", str(schedule_c2),
         "a non-negative offset");
+  check(average_window >= 1 && average_window <= kMaxIterations, "average_window",
+        str(average_window), "a positive window of at most " + str(kMaxIterations) + " iterations");
   for (std::size_t i = 0; i < replicas.size(); ++i) {
     const ReplicaConfig& r = replicas[i];
     const std::string prefix = replicas.size() == 1 ? "" : "replica[" + str(i) + "].";
@@ -113,6 +115,10 @@ const TomlKey<OffGladiusConfig> kConfigKeys[] = {
      }},
     {"schedule_c2",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.schedule_c2 = t.real(k); }},
+    {"average_window",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.average_window = t.integer<std::int64_t>(k, 1, kInt64Max);
+     }},
     {"adam_beta1",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.adam.beta1 = t.real(k); }},
     {"adam_beta2",
@@ -146,6 +152,12 @@ const TomlKey<ReplicaConfig> kReplicaKeys[] = {
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.weight_decay = t.real(k); }},
     {"lr_decay",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.lr_decay = t.real(k); }},
+    {"average_q",
+     [](const TomlTable& t, const char* k, ReplicaConfig& r) {
+       const auto v = t.table().get_as<bool>(k);
+       if (!v) t.fail(k, "must be true or false");
+       r.average_q = *v;
+     }},
     {"init_bias",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) {
        // A number, or "auto": the dataset's mean reward / (1 - gamma).

@@ -10,8 +10,10 @@
 // replays the captured iteration without host work.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "gladius/off_gladius_trainer.hpp"
 
@@ -46,8 +48,16 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
           kXiStep),
       buffers_(std::make_unique<Buffers>()) {
   config_.validate();
+  const bool averages = std::any_of(config_.replicas.begin(), config_.replicas.end(),
+                                    [](const ReplicaConfig& r) { return r.average_q; });
+  if (averages) {
+    q_average_ = std::make_unique<Network>(backend, "q_average", q_.layout.spec(), replicas(), -1);
+    q_sum_ = std::make_unique<Network>(backend, "q_sum", q_.layout.spec(), replicas(), -1);
+    register_network(*q_average_);
+  }
   register_network(q_);
   register_network(xi_);
+  if (averages) register_network(*q_sum_);
   Buffers& b = *buffers_;
   b.data = upload_training_dataset(backend_, data);
   const int R = replicas();
@@ -71,6 +81,10 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   }
   q_.initialise(backend_, q_seeds, config_.init_gain, q_lr, bias);
   xi_.initialise(backend_, xi_seeds, config_.init_gain, xi_lr, bias);
+  // Until its first window closes, a replica acts with its initial Q; the sum starts at zero.
+  if (q_average_) {
+    backend_.copy_device(q_average_->params.data(), q_.params.data(), q_.total() * sizeof(float));
+  }
   b.lambda = backend_.allocate_array<float>(R);
   b.sampler_seeds = upload_sampler_seeds(backend_, config_.replicas);
   upload(backend_, b.lambda, lambda);
@@ -164,7 +178,45 @@ void OffGladiusTrainer::iteration_body() {
   sample_batches();
   for (int k = 0; k < config_.xi_steps; ++k) ascent_step(k);
   descent_step();
+  if (q_sum_) backend_.add_to(q_sum_->params.data(), q_.params.data(), q_.total());
   backend_.increment(iteration_counter());
+}
+
+void OffGladiusTrainer::train(std::int64_t n) {
+  if (!q_sum_) {
+    repeat_iterations(n);
+    return;
+  }
+  // The windows are aligned to multiples of average_window, so a resumed run (whose sum the
+  // checkpoint holds) closes them where an uninterrupted one does.
+  const std::int64_t window = config_.average_window;
+  while (n > 0) {
+    const std::int64_t chunk = std::min(n, window - iteration() % window);
+    repeat_iterations(chunk);
+    n -= chunk;
+    if (iteration() % window == 0) close_average_window();
+  }
+  const std::size_t stride = q_.stride();
+  for (int r = 0; r < replicas(); ++r) {
+    if (config_.replicas[r].average_q) continue;
+    backend_.copy_device(q_average_->replica_params(r), q_.replica_params(r),
+                         stride * sizeof(float));
+  }
+}
+
+void OffGladiusTrainer::close_average_window() {
+  const std::size_t stride = q_.stride();
+  const std::vector<float> sum = download(backend_, q_sum_->params.data(), q_sum_->total());
+  const double window = static_cast<double>(config_.average_window);
+  std::vector<float> mean(stride);
+  for (int r = 0; r < replicas(); ++r) {
+    if (!config_.replicas[r].average_q) continue;
+    const float* s = sum.data() + static_cast<std::size_t>(r) * stride;
+    for (std::size_t i = 0; i < stride; ++i) mean[i] = static_cast<float>(s[i] / window);
+    backend_.copy_to_device(q_average_->replica_params(r), mean.data(), stride * sizeof(float));
+    backend_.synchronize();  // the copy may be asynchronous and `mean` is reused
+  }
+  backend_.fill_zero(q_sum_->params.data(), q_sum_->total() * sizeof(float));
 }
 
 std::optional<ProbeDiagnostics> OffGladiusTrainer::probe(const std::vector<float>& probe_obs,

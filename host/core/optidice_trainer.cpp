@@ -43,6 +43,7 @@ enum Counter : int { kIteration = 0, kNuStep = 1, kWStep = 2, kPolicyStep = 3, k
 
 void OptiDiceConfig::validate() const {
   common.validate();
+  common.refuse_off_gladius_options("optidice");
   if (!std::isfinite(alpha) || alpha <= 0.0f) {
     throw std::invalid_argument("optidice alpha must be finite and > 0 (got " +
                                 std::to_string(alpha) + ")");

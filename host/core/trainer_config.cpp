@@ -1,5 +1,6 @@
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 #include "gladius/mlp.hpp"
@@ -49,6 +50,16 @@ void TrainerConfig::validate() const {
     check(std::isfinite(r.lr_decay) && r.lr_decay >= 0 && r.lr_decay <= 1, prefix + "lr_decay",
           str(r.lr_decay), "a decay rate k in [0, 1] of lr / (1 + k t) (0: off)");
     check(std::isfinite(r.init_bias), prefix + "init_bias", str(r.init_bias), "a finite value");
+  }
+}
+
+void TrainerConfig::refuse_off_gladius_options(const char* algo) const {
+  for (std::size_t i = 0; i < replicas.size(); ++i) {
+    if (replicas[i].average_q) {
+      throw std::invalid_argument(std::string(algo) + ": replica " + str(i) +
+                                  " sets average_q, an Off-GLADIUS option; turn it off or train "
+                                  "Off-GLADIUS");
+    }
   }
 }
 

@@ -21,6 +21,9 @@ struct OffGladiusConfig : TrainerConfig {
   int xi_steps = 5;
   StepSchedule schedule = StepSchedule::kConstant;
   float schedule_c2 = 1000.0f;
+  // Iterations per window of the iterate average of replicas with average_q: the acting network
+  // becomes the mean of Q after each of a window's iterations when the window ends.
+  std::int64_t average_window = 1000;
 
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
@@ -33,6 +36,7 @@ struct OffGladiusConfig : TrainerConfig {
 
 // Reads a TOML config: top-level keys gamma, batch, xi_steps, iterations, hidden (array, []
 // for linear), init_gain, log_every, schedule ("constant" | "inverse_time"), schedule_c2,
+// average_window,
 // adam_beta1, adam_beta2, adam_eps, and either scalars seed, lr_q, lr_xi, lambda for one
 // replica or [[replica]] tables with those keys. Unknown keys, values of the wrong type, integers
 // that do not fit their field and nesting deeper than a config needs are errors naming the file

@@ -1,5 +1,7 @@
 // The Off-GLADIUS scheduler: paper Algorithm 1 written once against the Backend
-// (docs/DESIGN.md section 1.10). Networks: "q" (the acting network) and "xi".
+// (docs/DESIGN.md section 1.10). Networks: "q" (the acting network) and "xi"; with iterate
+// averaging (a replica's average_q, docs/DESIGN.md section 12.5) "q_average" (then the acting
+// network, first), "q", "xi" and "q_sum", the window's running sum of Q.
 #pragma once
 
 #include <cstdint>
@@ -27,6 +29,10 @@ class OffGladiusTrainer final : public Trainer {
   const OffGladiusConfig& config() const { return config_; }
   const MlpLayout& xi_layout() const { return xi_.layout; }
 
+  // Runs n iterations; with iterate averaging, closes every averaging window it reaches and
+  // leaves the acting network of each replica that does not average equal to its Q.
+  void train(std::int64_t n) override;
+
   // Gradient norms of the last Q and xi updates and greedy-action shares on `probe_obs`.
   std::optional<ProbeDiagnostics> probe(const std::vector<float>& probe_obs,
                                         int rows) const override;
@@ -39,10 +45,15 @@ class OffGladiusTrainer final : public Trainer {
   void sample_batches();
   void ascent_step(int k);
   void descent_step();
+  // The acting network of every averaging replica becomes its window's mean; the sum restarts.
+  void close_average_window();
 
   OffGladiusConfig config_;
   int num_actions_ = 0;
   Network q_, xi_;
+  // Iterate averaging, only when some replica averages (else both null): the acting network and
+  // the running sum of Q over the current window, neither trained by Adam.
+  std::unique_ptr<Network> q_average_, q_sum_;
   std::unique_ptr<Buffers> buffers_;
 };
 

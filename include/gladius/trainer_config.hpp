@@ -37,6 +37,9 @@ struct ReplicaConfig {
   float lr_decay = 0.0f;
   float init_bias = 0.0f;
   bool init_bias_from_data = false;
+  // Off-GLADIUS: act with the mean of Q's parameters over the last completed averaging window
+  // (OffGladiusConfig::average_window) instead of Q's last iterate (docs/DESIGN.md section 12.5).
+  bool average_q = false;
   bool operator==(const ReplicaConfig&) const = default;
 
   DescentShape descent_shape() const {
@@ -58,6 +61,9 @@ struct TrainerConfig {
 
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
+  // Throws std::invalid_argument when a replica asks for an Off-GLADIUS-only option that
+  // `algo` (its name, for the message) does not have: average_q.
+  void refuse_off_gladius_options(const char* algo) const;
 
   // Upper bounds validate() enforces: beyond them the rows one iteration samples no longer fit
   // the int row counts of the backends, and no run of that length would ever finish.

@@ -3,6 +3,7 @@
 // refused, and the Off-GLADIUS trainer agrees with the CPU backend.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <functional>
 
 #include <memory>
@@ -170,6 +171,40 @@ TEST_F(CudaBackendTest, StabilisedTrainerAgreesWithCpuBackend) {
     EXPECT_NEAR(pg.xi_grad_norm[r], pc.xi_grad_norm[r], 1e-3 * pc.xi_grad_norm[r]);
     EXPECT_EQ(pg.greedy_share[r].size(), 3u);
   }
+}
+
+// Iterate averaging (docs/DESIGN.md section 12.5) inside the captured iteration: the running sum
+// and the acting average agree with the CPU backend's, across closed windows and a window still
+// open, and a replica that does not average acts with its Q.
+TEST_F(CudaBackendTest, IterateAverageAgreesWithCpuBackend) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const Dataset data = random_dataset(5000, 4, 3, rng);
+  OffGladiusConfig config = small_config();
+  config.average_window = 3;
+  config.replicas[1].average_q = true;
+  config.replicas[2].average_q = true;
+  auto cpu = make_cpu_backend();
+  OffGladiusTrainer on_gpu(*cuda_, data, config);
+  OffGladiusTrainer on_cpu(*cpu, data, config);
+  on_gpu.train(4);  // one replay after the capture's run, then windows close at 3 and 6
+  on_gpu.train(4);
+  on_cpu.train(8);
+  auto params = [](const Trainer& t, Backend& backend, const char* name) {
+    const Network& n = t.network(name);
+    return download(backend, n.params.data(), n.total());
+  };
+  for (const char* name : {"q_average", "q_sum", "q"}) {
+    SCOPED_TRACE(name);
+    EXPECT_LE(relative_error(params(on_gpu, *cuda_, name), params(on_cpu, *cpu, name)), 1e-5);
+  }
+  const Network& q = on_gpu.network("q");
+  const std::vector<float> acting = params(on_gpu, *cuda_, "q_average"),
+                           last = params(on_gpu, *cuda_, "q");
+  const std::size_t stride = q.stride();
+  EXPECT_TRUE(std::equal(acting.begin(), acting.begin() + stride, last.begin()));
+  EXPECT_FALSE(
+      std::equal(acting.begin() + stride, acting.begin() + 2 * stride, last.begin() + stride));
 }
 
 TEST_F(CudaBackendTest, RepeatRefusesHostWorkInsideTheBodyAndRecovers) {

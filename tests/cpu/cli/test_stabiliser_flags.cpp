@@ -109,6 +109,30 @@ TEST_F(StabiliserFlags, ListsJoinTheReplicaGridAndReachTheMetrics) {
   EXPECT_EQ(replicas[0].at("init_bias_from_data"), true);
 }
 
+// --average-q joins the grid like the other switches; the averaging replica's acting network,
+// the checkpoint's first and what `gladius q` prints, is no longer its last Q.
+TEST_F(StabiliserFlags, AverageQJoinsTheGridAndActsWithTheMean) {
+  const fs::path out = dir() / "average";
+  const CliResult r = run(train(out) + "--average-q 0,1 --average-window 5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = read_rows(out / "metrics.csv");
+  ASSERT_EQ(rows.size(), 2u * 2u);
+  EXPECT_EQ(rows[0].at("average_q"), "0");
+  EXPECT_EQ(rows[1].at("average_q"), "1");
+  // Averaging changes what acts, not what trains: both replicas have the same seed.
+  EXPECT_EQ(rows[0].at("descent_loss"), rows[1].at("descent_loss"));
+  const auto config = nlohmann::json::parse(test::read_text(out / "run.json")).at("config");
+  EXPECT_EQ(config.at("average_window"), 5);
+  EXPECT_EQ(config.at("replicas").at(1).at("average_q"), true);
+
+  const std::string q = "q --checkpoint " + quoted(out / "checkpoint-20.gckpt") + " --obs " +
+                        quoted(data_ / "states.csv") + " --replica ";
+  const CliResult last = run(q + "0"), mean = run(q + "1");
+  ASSERT_EQ(last.exit_code, 0) << last.err;
+  ASSERT_EQ(mean.exit_code, 0) << mean.err;
+  EXPECT_NE(last.out, mean.out);
+}
+
 TEST_F(StabiliserFlags, PresetsApplyAndFlagsOverrideThem) {
   const fs::path out = dir() / "stable";
   const CliResult r = run(train(out) + "--preset stable --grad-clip 2");
@@ -142,6 +166,10 @@ TEST_F(StabiliserFlags, MisuseIsRefusedNamingTheFlag) {
       {"--algo optidice --preset stable", "--algo off-gladius"},
       {"--preset fast", "--preset"},
       {"--init-bias high", "--init-bias"},
+      {"--average-q 2", "--average-q"},
+      {"--average-window 0", "average_window"},
+      {"--algo cql --average-q 1", "--algo off-gladius"},
+      {"--algo optidice --average-window 10", "--algo off-gladius"},
   };
   int i = 0;
   for (const Case& c : cases) {
