@@ -34,21 +34,24 @@ fi
 
 # name env flags: one trainer each, its list flags forming the replica grid.
 # acro follows docs/REPRODUCTION.md §2.5: from the reward level, whether a diminishing step size
-# keeps the early peak to the run's end, with the paper's xi step and a faster one (a slower xi
-# lets Q diverge: §2.5). ll follows §2.6: at the paper's lr_q the TD term stalls by 30k, a decay
-# of 1e-3 freezes it by 9k, 1e-3 leads early and 3e-3 diverges, so the grid is over lr_q and a
-# ten times later decay.
+# keeps the early peak to the run's end, and whether acting with the iterate average (which
+# trains nothing differently: its replicas train as their twins without it) steadies the
+# evaluations, on 5 seeds. ll follows §2.6: at the paper's lr_q the TD term stalls by 30k, a
+# decay of 1e-3 freezes it by 9k, 1e-3 leads early and 3e-3 diverges, so the grid is over lr_q,
+# a ten times later decay and the iterate average. acro-xi is the earlier grid over the bias
+# correction and xi's step.
 grids=(
-  "acro Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,1e-3,3e-3 --lr-xi 3e-4,3e-3 --seeds 3"
-  "ll LunarLander-v3 --init-bias auto --debias-weight 0,1 --lr-q 3e-4,1e-3 --lr-decay 0,1e-4 --seeds 3"
+  "acro Acrobot-v1 --init-bias auto --lr-decay 0,1e-3 --average-q 0,1 --seeds 5"
+  "acro-xi Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,1e-3,3e-3 --lr-xi 3e-4,3e-3 --seeds 3"
+  "ll LunarLander-v3 --init-bias auto --lr-q 3e-4,1e-3 --lr-decay 0,1e-4 --average-q 0,1 --seeds 3"
   "acro-init Acrobot-v1 --debias-weight 0,0.5,1 --init-bias 0,auto --lr-xi 3e-4,3e-3 --seeds 3"
   "ll-huber LunarLander-v3 --debias-weight 0,1 --init-bias 0,auto --huber 0,1 --seeds 3"
   "acro-opt Acrobot-v1 --debias-weight 0,1 --grad-clip 0,1 --lr-decay 0,1e-4 --seeds 3"
   "acro-shape Acrobot-v1 --debias-weight 1 --abs-residual 0,1 --huber 0,1 --seeds 3"
   "ll-xi LunarLander-v3 --debias-weight 1 --xi-steps 20 --lr-xi 3e-3,1e-2 --grad-clip 0,1 --seeds 3"
 )
-# Without MPS the processes take turns on the GPU, so their GPU times add up: acro (36
-# replicas, ~110 s on an H100) and ll (24, ~240 s) fit one call; name the others in GRIDS.
+# Without MPS the processes take turns on the GPU, so their GPU times add up: acro (20
+# replicas, ~70 s on an H100) and ll (24, ~240 s) fit one call; name the others in GRIDS.
 default_grids="acro ll"
 start=$(date +%s)
 limit=$((deadline - start))
