@@ -127,7 +127,7 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
                                   " is an Off-GLADIUS setting; it needs "
                                   "--algo off-gladius");
     }
-    apply_off_gladius_preset(preset, c);
+    apply_off_gladius_preset(preset, c, meta.env_id);
     log << "using the " << o.preset << " preset\n";
   }
   if (is_paper_env(meta.env_id)) {

@@ -24,7 +24,8 @@ std::string preset_name(OffGladiusPreset preset) {
   return "paper";
 }
 
-void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config) {
+void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config,
+                              const std::string& env_id) {
   switch (preset) {
     case OffGladiusPreset::kPaper:
       return;
@@ -35,6 +36,16 @@ void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config)
       // so from 0 it barely gets there in the paper's budget, and along that nearly flat
       // direction the bias correction can push Q up unopposed.
       for (ReplicaConfig& r : config.replicas) r.init_bias_from_data = true;
+      // LunarLander's values span about +-800, eight times Acrobot's: at the paper's lr_q 3e-4
+      // the TD term is still falling at 50k, a constant 1e-3 diverges by 20k, and 1e-3 decayed
+      // as lr / (1 + 1e-4 t) (a quarter of it at 30k) trains stably and ahead on every seed
+      // measured (docs/REPRODUCTION.md section 2.6).
+      if (env_id == "LunarLander-v3") {
+        for (ReplicaConfig& r : config.replicas) {
+          r.lr_q = 1e-3f;
+          r.lr_decay = 1e-4f;
+        }
+      }
       return;
     case OffGladiusPreset::kAuthors:
       // The authors' public code (gym_tuned.json): gamma 0.95, three hidden layers of 128,

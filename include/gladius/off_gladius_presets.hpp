@@ -19,8 +19,10 @@ enum class OffGladiusPreset { kPaper, kStable, kAuthors };
 OffGladiusPreset parse_off_gladius_preset(std::string_view name);
 std::string preset_name(OffGladiusPreset preset);
 
-// Rewrites `config` (the paper's defaults for the run's environment, or the library's) with the
-// preset's settings; every replica gets the preset's per-replica values, keeping its seed.
-void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config);
+// Rewrites `config` (the paper's defaults for the run's environment `env_id`, or the library's)
+// with the preset's settings; every replica gets the preset's per-replica values, keeping its
+// seed. `stable` has one per-environment part, for LunarLander-v3 (docs/DESIGN.md section 12.4).
+void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config,
+                              const std::string& env_id = "");
 
 }  // namespace gladius

@@ -323,7 +323,17 @@ TEST(Presets, EachPresetSetsWhatItSays) {
     EXPECT_EQ(r.debias_weight, 1.0f);  // Algorithm 1's loss, unchanged
   }
   EXPECT_EQ(c.replicas[1].seed, 8u);
+  EXPECT_EQ(c.replicas[1].lr_q, ReplicaConfig{}.lr_q);  // Acrobot keeps its step
+  EXPECT_EQ(c.replicas[1].lr_decay, 0.0f);
   c.validate();
+
+  OffGladiusConfig lunar = OffGladiusConfig::paper_defaults("LunarLander-v3");
+  apply_off_gladius_preset(OffGladiusPreset::kStable, lunar, "LunarLander-v3");
+  EXPECT_TRUE(lunar.replicas.front().init_bias_from_data);
+  EXPECT_EQ(lunar.replicas.front().lr_q, 1e-3f);
+  EXPECT_EQ(lunar.replicas.front().lr_decay, 1e-4f);
+  EXPECT_EQ(lunar.replicas.front().lr_xi, 3e-3f);  // the paper's
+  lunar.validate();
 
   c = paper;
   apply_off_gladius_preset(OffGladiusPreset::kAuthors, c);
