@@ -159,13 +159,7 @@ void CqlTrainer::update_target() {
 }
 
 void CqlTrainer::train(std::int64_t n) {
-  const std::int64_t period = config_.target_update_every;
-  while (n > 0) {
-    const std::int64_t chunk = std::min(n, period - iteration() % period);
-    repeat_iterations(chunk);
-    n -= chunk;
-    if (iteration() % period == 0) update_target();
-  }
+  repeat_in_periods(n, config_.target_update_every, [this] { update_target(); });
 }
 
 }  // namespace gladius

@@ -189,13 +189,7 @@ void OffGladiusTrainer::train(std::int64_t n) {
   }
   // The windows are aligned to multiples of average_window, so a resumed run (whose sum the
   // checkpoint holds) closes them where an uninterrupted one does.
-  const std::int64_t window = config_.average_window;
-  while (n > 0) {
-    const std::int64_t chunk = std::min(n, window - iteration() % window);
-    repeat_iterations(chunk);
-    n -= chunk;
-    if (iteration() % window == 0) close_average_window();
-  }
+  repeat_in_periods(n, config_.average_window, [this] { close_average_window(); });
   const std::size_t stride = q_.stride();
   for (int r = 0; r < replicas(); ++r) {
     if (config_.replicas[r].average_q) continue;

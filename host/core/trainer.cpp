@@ -41,6 +41,16 @@ void Trainer::repeat_iterations(std::int64_t n) {
   iteration_ += n;
 }
 
+void Trainer::repeat_in_periods(std::int64_t n, std::int64_t period,
+                                const std::function<void()>& at_period_end) {
+  while (n > 0) {
+    const std::int64_t chunk = std::min(n, period - iteration_ % period);
+    repeat_iterations(chunk);
+    n -= chunk;
+    if (iteration_ % period == 0) at_period_end();
+  }
+}
+
 TrainingMetrics Trainer::read_metrics() {
   return read_and_reset_metrics(backend_, metrics_.data(), replicas_, iteration_);
 }

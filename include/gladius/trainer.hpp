@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -127,6 +128,10 @@ class Trainer {
   virtual void iteration_body() = 0;
   // Runs the body `n` times through Backend::repeat and advances the iteration.
   void repeat_iterations(std::int64_t n);
+  // repeat_iterations(n), stopping at every multiple of `period` to call `at_period_end` there
+  // (CQL's target update, Off-GLADIUS's averaging window).
+  void repeat_in_periods(std::int64_t n, std::int64_t period,
+                         const std::function<void()>& at_period_end);
   // Adds a network to the state, in order; the first is the acting network.
   void register_network(const Network& network);
   std::int64_t* counters() const { return counters_.data(); }
