@@ -187,7 +187,9 @@ TEST_F(CudaBackendTest, IterateAverageAgreesWithCpuBackend) {
   auto cpu = make_cpu_backend();
   OffGladiusTrainer on_gpu(*cuda_, data, config);
   OffGladiusTrainer on_cpu(*cpu, data, config);
-  on_gpu.train(4);  // one replay after the capture's run, then windows close at 3 and 6
+  // Chunks of 3, 1, 2 and 2 iterations through the captured graph; windows close at 3 and 6, and
+  // the sum holds iterations 7 and 8 at the end.
+  on_gpu.train(4);
   on_gpu.train(4);
   on_cpu.train(8);
   auto params = [](const Trainer& t, Backend& backend, const char* name) {
