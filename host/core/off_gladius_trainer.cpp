@@ -199,17 +199,13 @@ void OffGladiusTrainer::train(std::int64_t n) {
 }
 
 void OffGladiusTrainer::close_average_window() {
-  const std::size_t stride = q_.stride();
-  const std::vector<float> sum = download(backend_, q_sum_->params.data(), q_sum_->total());
+  // Every replica's mean in one upload: the replicas that do not average get their Q back in
+  // q_average before train() returns, so their mean here is never read.
+  std::vector<float> mean = download(backend_, q_sum_->params.data(), q_sum_->total());
   const double window = static_cast<double>(config_.average_window);
-  std::vector<float> mean(stride);
-  for (int r = 0; r < replicas(); ++r) {
-    if (!config_.replicas[r].average_q) continue;
-    const float* s = sum.data() + static_cast<std::size_t>(r) * stride;
-    for (std::size_t i = 0; i < stride; ++i) mean[i] = static_cast<float>(s[i] / window);
-    backend_.copy_to_device(q_average_->replica_params(r), mean.data(), stride * sizeof(float));
-    backend_.synchronize();  // the copy may be asynchronous and `mean` is reused
-  }
+  for (float& v : mean) v = static_cast<float>(v / window);
+  upload(backend_, q_average_->params, mean);
+  backend_.synchronize();  // the copy may be asynchronous and `mean` ends here
   backend_.fill_zero(q_sum_->params.data(), q_sum_->total() * sizeof(float));
 }
 
