@@ -39,7 +39,9 @@ fi
 # evaluations, on 5 seeds. ll follows §2.6: at the paper's lr_q the TD term stalls by 30k, a
 # decay of 1e-3 freezes it by 9k, 1e-3 leads early and 3e-3 diverges, so the grid is over lr_q,
 # a ten times later decay and the iterate average. acro-xi is the earlier grid over the bias
-# correction and xi's step.
+# correction and xi's step. ll-b1024/2048/4096 ask whether a larger batch, which lowers the
+# noise of the descent step that §2.6 found to limit LunarLander, helps the stable preset (the
+# batch is one per run, so each is its own run).
 grids=(
   "acro Acrobot-v1 --init-bias auto --lr-decay 0,1e-3 --average-q 0,1 --seeds 5"
   "acro-xi Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,1e-3,3e-3 --lr-xi 3e-4,3e-3 --seeds 3"
@@ -49,6 +51,9 @@ grids=(
   "acro-opt Acrobot-v1 --debias-weight 0,1 --grad-clip 0,1 --lr-decay 0,1e-4 --seeds 3"
   "acro-shape Acrobot-v1 --debias-weight 1 --abs-residual 0,1 --huber 0,1 --seeds 3"
   "ll-xi LunarLander-v3 --debias-weight 1 --xi-steps 20 --lr-xi 3e-3,1e-2 --grad-clip 0,1 --seeds 3"
+  "ll-b1024 LunarLander-v3 --preset stable --seeds 3"
+  "ll-b2048 LunarLander-v3 --preset stable --batch 2048 --seeds 3"
+  "ll-b4096 LunarLander-v3 --preset stable --batch 4096 --seeds 3"
 )
 # Without MPS the processes take turns on the GPU, so their GPU times add up: acro (20
 # replicas, ~70 s on an H100) and ll (24, ~240 s) fit one call; name the others in GRIDS.
