@@ -13,12 +13,13 @@ far Q's common level is from one. Prints one JSON object:
     action_spread (mean of max_a Q - min_a Q)
 
     python3 bench/q_against_returns.py --gladius build/gladius --checkpoint RUN_DIR \
-        --dataset DATA_DIR [--replica 0] [--network q] [--lambda 0.1] [--gamma 0.99] \
-        [--episodes 400]
+        --dataset DATA_DIR [--replica 0] [--gamma 0.99] [--episodes 400]
 
-Needs numpy and h5py. The network is exported with `gladius export --format npz`.
+Needs numpy and h5py. Q(s, .) and V(s) come from `gladius q` (the acting network, with the
+replica's own temperature), so they are the values the trainer computes.
 """
 import argparse
+import io
 import json
 import pathlib
 import subprocess
@@ -29,25 +30,19 @@ import h5py
 import numpy as np
 
 
-def load_mlp(npz_path):
-    """The layers of an exported MLP, in order: [(weight, bias), ...], ReLU between them."""
-    z = np.load(npz_path)
-    indices = sorted({int(k.split(".")[0]) for k in z.files})
-    return [(z[f"{i}.weight"].astype(np.float64), z[f"{i}.bias"].astype(np.float64))
-            for i in indices]
-
-
-def forward(layers, x):
-    for i, (w, b) in enumerate(layers):
-        x = x @ w.T + b
-        if i + 1 < len(layers):
-            x = np.maximum(x, 0.0)
-    return x
-
-
-def soft_value(q, lam):
-    top = q.max(axis=1, keepdims=True)
-    return top[:, 0] + lam * np.log(np.exp((q - top) / lam).sum(axis=1))
+def q_and_v(gladius, checkpoint, replica, obs):
+    """Q(s, .) (rows x actions) and V(s) of `gladius q` for the rows of `obs`."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = pathlib.Path(tmp) / "obs.csv"
+        np.savetxt(path, obs, delimiter=",", fmt="%.9g")
+        done = subprocess.run([gladius, "q", "--checkpoint", checkpoint, "--obs", str(path),
+                               "--replica", str(replica)], capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"gladius q failed: {done.stderr.strip()}")
+    header = done.stdout.split("\n", 1)[0].split(",")
+    table = np.loadtxt(io.StringIO(done.stdout), delimiter=",", skiprows=1, ndmin=2)
+    q_columns = [i for i, name in enumerate(header) if name.startswith("q")]
+    return table[:, q_columns], table[:, header.index("v")]
 
 
 def read_rows(data_file, episodes, gamma, seed):
@@ -80,35 +75,22 @@ def main():
     p.add_argument("--checkpoint", required=True, help="checkpoint file or run folder")
     p.add_argument("--dataset", required=True, help="Minari dataset folder (holds data/)")
     p.add_argument("--replica", type=int, default=0)
-    p.add_argument("--network", default=None, help="as `gladius export --network`")
-    p.add_argument("--lambda", dest="lam", type=float, required=True,
-                   help="the replica's soft temperature")
-    p.add_argument("--gamma", type=float, default=0.99)
+    p.add_argument("--gamma", type=float, default=0.99, help="the run's discount factor")
     p.add_argument("--episodes", type=int, default=400, help="episodes drawn from the dataset")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
-    if args.lam <= 0:
-        sys.exit("--lambda must be > 0")
     data_file = pathlib.Path(args.dataset) / "data" / "main_data.hdf5"
     if not data_file.is_file():
         sys.exit(f"{data_file} not found: --dataset must be a Minari dataset folder")
-    with tempfile.TemporaryDirectory() as tmp:
-        npz = pathlib.Path(tmp) / "q.npz"
-        cmd = [args.gladius, "export", "--checkpoint", args.checkpoint, "--format", "npz",
-               "--out", str(npz), "--replica", str(args.replica)]
-        if args.network:
-            cmd += ["--network", args.network]
-        done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        if done.returncode != 0:
-            sys.exit(f"gladius export failed: {done.stderr.strip()}")
-        layers = load_mlp(npz)
     d = read_rows(data_file, args.episodes, args.gamma, args.seed)
-    q = forward(layers, d["s"])
-    q_logged = q[np.arange(len(d["a"])), d["a"]]
-    residual = d["r"] + args.gamma * d["m"] * soft_value(forward(layers, d["s2"]), args.lam) \
-        - q_logged
+    rows = len(d["a"])
+    q_all, v_all = q_and_v(args.gladius, args.checkpoint, args.replica,
+                           np.concatenate([d["s"], d["s2"]]))
+    q, v_next = q_all[:rows], v_all[rows:]
+    q_logged = q[np.arange(rows), d["a"]]
+    residual = d["r"] + args.gamma * d["m"] * v_next - q_logged
     print(json.dumps({
-        "rows": int(len(d["a"])),
+        "rows": int(rows),
         "mean_q": float(q_logged.mean()),
         "mean_return_to_go": float(d["g"].mean()),
         "corr_q_return": float(np.corrcoef(q_logged, d["g"])[0, 1]),

@@ -43,6 +43,11 @@ void Trainer::repeat_iterations(std::int64_t n) {
 
 void Trainer::repeat_in_periods(std::int64_t n, std::int64_t period,
                                 const std::function<void()>& at_period_end) {
+  // The configs refuse a period below 1; this keeps the modulo below defined for any caller.
+  if (period < 1) {
+    throw std::invalid_argument("repeat_in_periods needs a period of at least 1 (got " +
+                                std::to_string(period) + ")");
+  }
   while (n > 0) {
     const std::int64_t chunk = std::min(n, period - iteration_ % period);
     repeat_iterations(chunk);
