@@ -41,7 +41,9 @@ fi
 # a ten times later decay and the iterate average. acro-xi is the earlier grid over the bias
 # correction and xi's step. ll-b1024/2048/4096 ask whether a larger batch, which lowers the
 # noise of the descent step that §2.6 found to limit LunarLander, helps the stable preset (the
-# batch is one per run, so each is its own run).
+# batch is one per run, so each is its own run). ll-beta and ll-beta-b4096 follow §2.7, where
+# half the bias correction reached the best single evaluations and did not keep them: whether
+# the iterate average or a larger batch holds such a policy to the run's end.
 grids=(
   "acro Acrobot-v1 --init-bias auto --lr-decay 0,1e-3 --average-q 0,1 --seeds 5"
   "acro-xi Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,1e-3,3e-3 --lr-xi 3e-4,3e-3 --seeds 3"
@@ -54,6 +56,8 @@ grids=(
   "ll-b1024 LunarLander-v3 --preset stable --seeds 3"
   "ll-b2048 LunarLander-v3 --preset stable --batch 2048 --seeds 3"
   "ll-b4096 LunarLander-v3 --preset stable --batch 4096 --seeds 3"
+  "ll-beta LunarLander-v3 --preset stable --debias-weight 0.5,1 --average-q 0,1 --seeds 3"
+  "ll-beta-b4096 LunarLander-v3 --preset stable --batch 4096 --debias-weight 0.5,0.75,1 --seeds 3"
 )
 # Without MPS the processes take turns on the GPU, so their GPU times add up: acro (20
 # replicas, ~70 s on an H100) and ll (24, ~240 s) fit one call; name the others in GRIDS.
