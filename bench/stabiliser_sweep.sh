@@ -43,7 +43,10 @@ fi
 # noise of the descent step that §2.6 found to limit LunarLander, helps the stable preset (the
 # batch is one per run, so each is its own run). ll-beta and ll-beta-b4096 follow §2.7, where
 # half the bias correction reached the best single evaluations and did not keep them: whether
-# the iterate average or a larger batch holds such a policy to the run's end.
+# the iterate average or a larger batch holds such a policy to the run's end. ll-avg and acro-avg
+# put the iterate average of §2.7 (window 2500, which on two seeds raised the mid-run policies of
+# three quarters of the correction by 75 and 114 on average) against the last iterate on 5 seeds
+# of both environments, at full and three quarters of the correction.
 grids=(
   "acro Acrobot-v1 --init-bias auto --lr-decay 0,1e-3 --average-q 0,1 --seeds 5"
   "acro-xi Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,1e-3,3e-3 --lr-xi 3e-4,3e-3 --seeds 3"
@@ -58,6 +61,8 @@ grids=(
   "ll-b4096 LunarLander-v3 --preset stable --batch 4096 --seeds 3"
   "ll-beta LunarLander-v3 --preset stable --debias-weight 0.5,1 --average-q 0,1 --seeds 3"
   "ll-beta-b4096 LunarLander-v3 --preset stable --batch 4096 --debias-weight 0.5,0.75,1 --seeds 3"
+  "ll-avg LunarLander-v3 --preset stable --debias-weight 0.75,1 --average-q 0,1 --average-window 2500 --seeds 5"
+  "acro-avg Acrobot-v1 --preset stable --debias-weight 0.75,1 --average-q 0,1 --average-window 2500 --seeds 5"
 )
 # Without MPS the processes take turns on the GPU, so their GPU times add up: acro (20
 # replicas, ~70 s on an H100) and ll (24, ~240 s) fit one call; name the others in GRIDS.
