@@ -69,20 +69,30 @@ def read_rows(data_file, episodes, gamma, seed):
     return {k: np.concatenate(v) for k, v in parts.items()}
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_checkpoint_arguments(p):
+    """--gladius, --checkpoint, --dataset and --replica, which every tool here reads."""
     p.add_argument("--gladius", required=True, help="the gladius binary")
     p.add_argument("--checkpoint", required=True, help="checkpoint file or run folder")
     p.add_argument("--dataset", required=True, help="Minari dataset folder (holds data/)")
     p.add_argument("--replica", type=int, default=0)
+
+
+def main_data_file(dataset):
+    """The dataset folder's main_data.hdf5, or exit saying what --dataset must be."""
+    data_file = pathlib.Path(dataset) / "data" / "main_data.hdf5"
+    if not data_file.is_file():
+        sys.exit(f"{data_file} not found: --dataset must be a Minari dataset folder")
+    return data_file
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_checkpoint_arguments(p)
     p.add_argument("--gamma", type=float, default=0.99, help="the run's discount factor")
     p.add_argument("--episodes", type=int, default=400, help="episodes drawn from the dataset")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
-    data_file = pathlib.Path(args.dataset) / "data" / "main_data.hdf5"
-    if not data_file.is_file():
-        sys.exit(f"{data_file} not found: --dataset must be a Minari dataset folder")
-    d = read_rows(data_file, args.episodes, args.gamma, args.seed)
+    d = read_rows(main_data_file(args.dataset), args.episodes, args.gamma, args.seed)
     rows = len(d["a"])
     q_all, v_all = q_and_v(args.gladius, args.checkpoint, args.replica,
                            np.concatenate([d["s"], d["s2"]]))

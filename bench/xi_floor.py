@@ -25,7 +25,8 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from q_against_returns import q_and_v, read_rows  # noqa: E402
+from q_against_returns import (add_checkpoint_arguments, main_data_file, q_and_v,  # noqa: E402
+                               read_rows)
 
 REPORT_AT = (10, 100, 1000, 3000, 10000, 30000, 100000)
 
@@ -44,10 +45,7 @@ def make_net(obs_dim, hidden, actions, bias):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--gladius", required=True, help="the gladius binary")
-    p.add_argument("--checkpoint", required=True, help="checkpoint file or run folder")
-    p.add_argument("--dataset", required=True, help="Minari dataset folder (holds data/)")
-    p.add_argument("--replica", type=int, default=0)
+    add_checkpoint_arguments(p)
     p.add_argument("--hidden", default="128,128", help="xi's hidden widths")
     p.add_argument("--lr", type=float, default=3e-3, help="Adam step size")
     p.add_argument("--batch", type=int, default=1024)
@@ -55,12 +53,9 @@ def main():
     p.add_argument("--episodes", type=int, default=1200, help="episodes drawn from the dataset")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
-    data_file = pathlib.Path(args.dataset) / "data" / "main_data.hdf5"
-    if not data_file.is_file():
-        sys.exit(f"{data_file} not found: --dataset must be a Minari dataset folder")
     hidden = [int(h) for h in args.hidden.split(",") if h]
     # gamma only shapes the return-to-go, which is not used here.
-    d = read_rows(data_file, args.episodes, 0.99, args.seed)
+    d = read_rows(main_data_file(args.dataset), args.episodes, 0.99, args.seed)
     q_next, v_next = q_and_v(args.gladius, args.checkpoint, args.replica, d["s2"])
     target = d["m"] * v_next
     rows, actions = len(target), q_next.shape[1]
