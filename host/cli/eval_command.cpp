@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "gladius/backend.hpp"
 #include "gladius/checkpoint.hpp"
@@ -28,7 +29,7 @@ struct EvalOptions {
   std::uint64_t seed = 0;
   int replica = 0;
   int num_envs = 64;
-  std::optional<float> lambda;
+  std::optional<float> lambda, support_filter;
   bool json = false;
 };
 
@@ -52,10 +53,31 @@ void run_eval(const EvalOptions& o) {
     const std::filesystem::path& file = loaded.file;
     const NetworkState& acting = c.acting_network();
     check_q_network_fits(acting.spec, o.env, file.string());
-    const float lambda = o.lambda.value_or(c.common().replicas.at(o.replica).lambda);
+    const ReplicaConfig& trained = c.common().replicas.at(o.replica);
+    const float lambda = o.lambda.value_or(trained.lambda);
+    // The behaviour filter: the replica's own threshold unless --support-filter names another,
+    // which needs the behaviour network that training with the filter stores.
+    const float tau = o.support_filter.value_or(trained.support_filter);
+    if (!(tau >= 0.0f && tau <= 1.0f)) {
+      throw std::invalid_argument("--support-filter must lie in [0, 1] (0: off)");
+    }
+    const NetworkState* behavior = c.state.find_network("behavior");
+    if (tau > 0.0f && behavior == nullptr) {
+      throw std::invalid_argument(
+          file.string() + " holds no behaviour network: the run was trained without "
+          "--support-filter, so there is nothing to filter with; retrain with --support-filter "
+          "TAU, or evaluate with --support-filter 0");
+    }
+    std::vector<float> behavior_params;
+    std::optional<SupportFilter> filter;
+    if (tau > 0.0f) {
+      behavior_params = behavior->replica_params(o.replica);
+      filter = SupportFilter{behavior->spec, behavior_params, {tau}};
+    }
     backend = make_backend(o.backend);
     policy = make_q_policy(*backend, MlpLayout(acting.spec), acting.replica_params(o.replica),
-                           parse_q_policy_kind(o.policy), lambda, slots);
+                           parse_q_policy_kind(o.policy), lambda, slots,
+                           filter ? &*filter : nullptr);
     described = policy->name() + " of replica " + std::to_string(o.replica) + " in " +
                 file.string() + " (iteration " + std::to_string(c.iteration()) + ")";
   } else {
@@ -66,6 +88,9 @@ void run_eval(const EvalOptions& o) {
           o.policy);
     }
     if (o.lambda) throw std::invalid_argument("--lambda applies to --policy softmax only");
+    if (o.support_filter) {
+      throw std::invalid_argument("--support-filter applies to --policy greedy or softmax only");
+    }
     policy = make_batch_policy(o.policy, o.env, slots);
   }
   const EvaluationSummary s = evaluate_policy(o.env, *policy, o.episodes, o.seed);
@@ -103,6 +128,10 @@ void register_eval_command(CLI::App& app) {
   add_number_option(cmd, "--replica", o->replica, "Which replica of the checkpoint (default 0)");
   add_number_option(cmd, "--lambda", o->lambda,
                     "Softmax temperature (default: the replica's training lambda)");
+  add_number_option(cmd, "--support-filter", o->support_filter,
+                    "Act only with actions the behaviour network gives at least this share of "
+                    "its most likely action's probability (default: the replica's training "
+                    "value; needs a run trained with --support-filter)");
   cmd->add_option("--backend", o->backend, "cpu or cuda: where the Q network runs")
       ->check(CLI::IsMember({"cpu", "cuda"}));
   add_number_option(cmd, "--num-envs", o->num_envs,

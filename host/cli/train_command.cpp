@@ -72,7 +72,7 @@ namespace fs = std::filesystem;
 // The stabiliser flags, each a comma-separated list that joins the replica grid.
 struct StabiliserLists {
   std::vector<float> debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay;
-  std::vector<float> average_q;
+  std::vector<float> average_q, support_filter;
   std::vector<std::optional<float>> init_bias;  // nullopt: "auto", from the dataset
   bool any = false;
 };
@@ -101,6 +101,7 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
   l.grad_clip = list(o.grad_clip, "--grad-clip", base.grad_clip);
   l.weight_decay = list(o.weight_decay, "--weight-decay", base.weight_decay);
   l.lr_decay = list(o.lr_decay, "--lr-decay", base.lr_decay);
+  l.support_filter = list(o.support_filter, "--support-filter", base.support_filter);
   if (o.init_bias.empty()) {
     l.init_bias = {base.init_bias_from_data ? std::nullopt : std::optional<float>(base.init_bias)};
   } else {
@@ -204,6 +205,7 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
     expand(stab.weight_decay, [](ReplicaConfig& r, float v) { r.weight_decay = v; });
     expand(stab.lr_decay, [](ReplicaConfig& r, float v) { r.lr_decay = v; });
     expand(stab.average_q, [](ReplicaConfig& r, float v) { r.average_q = v != 0; });
+    expand(stab.support_filter, [](ReplicaConfig& r, float v) { r.support_filter = v; });
     expand(stab.init_bias, [](ReplicaConfig& r, const std::optional<float>& v) {
       r.init_bias_from_data = !v.has_value();
       r.init_bias = v.value_or(0.0f);
@@ -277,7 +279,7 @@ class MetricsLog {
     std::string header =
         "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
         "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,average_q,"
-        "td_term,"
+        "support_filter,td_term,"
         "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
     for (int a = 0; a < num_actions; ++a) header += "greedy_a" + std::to_string(a) + ',';
     return header + "it_per_s,elapsed_s,eval_return,eval_std\n";
@@ -307,6 +309,7 @@ class MetricsLog {
                                {"lr_decay", rc.lr_decay},
                                {"init_bias", init_bias_text(rc)},
                                {"average_q", rc.average_q},
+                               {"support_filter", rc.support_filter},
                                {"it_per_s", it_per_s},
                                {"elapsed_s", elapsed},
                                {"eval_return", e ? nlohmann::json(e->mean) : nlohmann::json()},
@@ -326,7 +329,8 @@ class MetricsLog {
              << ',' << rc.lambda << ',' << m.descent_loss[r] << ',' << m.ascent_loss[r] << ','
              << m.mean_q[r] << ',' << rc.debias_weight << ',' << rc.huber << ','
              << (rc.abs_residual ? 1 : 0) << ',' << rc.grad_clip << ',' << rc.weight_decay << ','
-             << rc.lr_decay << ',' << init_bias_text(rc) << ',' << (rc.average_q ? 1 : 0) << ',';
+             << rc.lr_decay << ',' << init_bias_text(rc) << ',' << (rc.average_q ? 1 : 0) << ','
+             << rc.support_filter << ',';
         if (probe) {
           out_ << m.td_term[r] << ',' << m.debias_term[r] << ',' << m.negative_rows[r] << ','
                << m.max_abs_q[r] << ',' << probe->q_grad_norm[r] << ',' << probe->xi_grad_norm[r]
@@ -819,6 +823,10 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
   cmd.add_option("--average-q", o.average_q,
                  "1: act (evaluate, checkpoint first, print) with the mean of Q over the last "
                  "--average-window iterations instead of the last Q (0: off; list: grid)");
+  cmd.add_option("--support-filter", o.support_filter,
+                 "Threshold tau of the behaviour filter: act with argmax Q over the actions a "
+                 "behaviour network gives at least tau times its most likely action's "
+                 "probability (0: off, the paper; list: grid)");
   add_number_option(&cmd, "--average-window", o.average_window,
                     "Iterations per window of --average-q (default 1000)");
   add_number_option(&cmd, "--seed", o.seed, "Seed (first seed with --seeds)");

@@ -24,7 +24,7 @@ struct TrainOptions {
   std::string dataset, out, config, backend = "cpu", hidden, lr_q, lr_xi, lambda;
   std::string metrics_format = "csv", schedule, preset = "paper";
   std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay, init_bias;
-  std::string average_q;
+  std::string average_q, support_filter;
   std::string env, eval_policy = "greedy", algo = "off-gladius";
   std::optional<float> cql_alpha, optidice_alpha;
   std::optional<std::int64_t> target_update_every;

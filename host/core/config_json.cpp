@@ -24,7 +24,8 @@ nlohmann::json trainer_config_to_json(const TrainerConfig& c) {
                         {"lr_decay", float_json(r.lr_decay)},
                         {"init_bias", float_json(r.init_bias)},
                         {"init_bias_from_data", r.init_bias_from_data},
-                        {"average_q", r.average_q}});
+                        {"average_q", r.average_q},
+                        {"support_filter", float_json(r.support_filter)}});
   }
   return {{"gamma", float_json(c.gamma)},
           {"batch", c.batch},
@@ -95,6 +96,7 @@ TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
     optional_float("init_bias", r.init_bias);
     optional_bool("init_bias_from_data", r.init_bias_from_data);
     optional_bool("average_q", r.average_q);
+    optional_float("support_filter", r.support_filter);
     c.replicas.push_back(r);
   }
   return c;

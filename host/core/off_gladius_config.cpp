@@ -158,6 +158,8 @@ const TomlKey<ReplicaConfig> kReplicaKeys[] = {
        if (!v) t.fail(k, "must be true or false");
        r.average_q = *v;
      }},
+    {"support_filter",
+     [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.support_filter = t.real(k); }},
     {"init_bias",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) {
        // A number, or "auto": the dataset's mean reward / (1 - gamma).

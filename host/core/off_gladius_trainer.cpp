@@ -22,7 +22,16 @@
 namespace gladius {
 namespace {
 
-enum Counter : int { kIteration = 0, kQStep = 1, kXiStep = 2, kNumCounters = 3 };
+enum Counter : int { kIteration = 0, kQStep = 1, kXiStep = 2, kBehaviorStep = 3 };
+
+// The behaviour network's Adam step: constant, the rate at which its cross-entropy settles within
+// a few thousand iterations on the paper's datasets (docs/REPRODUCTION.md section 2.7).
+constexpr float kBehaviorLearningRate = 1e-3f;
+
+bool filters_actions(const OffGladiusConfig& config) {
+  return std::any_of(config.replicas.begin(), config.replicas.end(),
+                     [](const ReplicaConfig& r) { return r.support_filter > 0.0f; });
+}
 
 }  // namespace
 
@@ -37,10 +46,14 @@ struct OffGladiusTrainer::Buffers {
   DeviceArray<float> q_next_hidden, q_next;  // Q on the s' rows of every xi-step batch
   DeviceArray<float> q_hidden, q_out, grad_q;
   DeviceArray<float> xi_hidden, xi_out, grad_xi;
+  // The behaviour network's activations, logits and their gradient on the descent batch's s,
+  // and its cross-entropy summed over the iterations since the last read.
+  DeviceArray<float> behavior_hidden, behavior_logits, grad_behavior, behavior_loss;
 };
 
 OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffGladiusConfig config)
-    : Trainer(backend, Algo::kOffGladius, static_cast<int>(config.replicas.size()), kNumCounters),
+    : Trainer(backend, Algo::kOffGladius, static_cast<int>(config.replicas.size()),
+              filters_actions(config) ? kBehaviorStep + 1 : kBehaviorStep),
       config_(std::move(config)),
       num_actions_(data.num_actions),
       q_(backend, "q", MlpSpec{data.obs_dim, config_.hidden, data.num_actions}, replicas(), kQStep),
@@ -58,6 +71,12 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   register_network(q_);
   register_network(xi_);
   if (averages) register_network(*q_sum_);
+  if (filters_actions(config_)) {
+    behavior_ = std::make_unique<Network>(
+        backend, "behavior", MlpSpec{data.obs_dim, config_.hidden, data.num_actions}, replicas(),
+        kBehaviorStep);
+    register_network(*behavior_);
+  }
   Buffers& b = *buffers_;
   b.data = upload_training_dataset(backend_, data);
   const int R = replicas();
@@ -105,6 +124,19 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   b.xi_hidden = backend_.allocate_array<float>(R * B * xi_.layout.hidden_total());
   b.xi_out = backend_.allocate_array<float>(R * B * A);
   b.grad_xi = backend_.allocate_array<float>(R * B * A);
+  if (behavior_) {
+    std::vector<std::uint64_t> seeds(R);
+    std::vector<StepSize> lr(R);
+    for (int r = 0; r < R; ++r) {
+      seeds[r] = derive_seed(config_.replicas[r].seed, kBehaviorNetworkInitStream);
+      lr[r].c1 = kBehaviorLearningRate;
+    }
+    behavior_->initialise(backend_, seeds, config_.init_gain, lr);
+    b.behavior_hidden = backend_.allocate_array<float>(R * B * behavior_->layout.hidden_total());
+    b.behavior_logits = backend_.allocate_array<float>(R * B * A);
+    b.grad_behavior = backend_.allocate_array<float>(R * B * A);
+    b.behavior_loss = backend_.allocate_array<float>(R);
+  }
   backend_.synchronize();
 }
 
@@ -174,10 +206,33 @@ void OffGladiusTrainer::descent_step() {
   q_.adam_step(backend_, config_.adam, counters());
 }
 
+void OffGladiusTrainer::behavior_step() {
+  Buffers& b = *buffers_;
+  const int R = replicas(), B = config_.batch, K = config_.xi_steps;
+  const float* s = b.batches.obs(K);  // the descent batch's s rows
+  const MlpLayout& layout = behavior_->layout;
+  backend_.mlp_forward(layout, R, B, behavior_->params.data(), s, b.batches.pair_stride,
+                       b.behavior_hidden.data(), b.behavior_logits.data());
+  BehaviorCloningArgs loss;
+  loss.replicas = R;
+  loss.batch = B;
+  loss.actions = num_actions_;
+  loss.logits = b.behavior_logits.data();
+  loss.action = b.batches.actions(K);
+  loss.grad_logits = b.grad_behavior.data();
+  loss.loss_sum = b.behavior_loss.data();
+  backend_.behavior_cloning_loss(loss);
+  backend_.mlp_backward(layout, R, B, behavior_->params.data(), s, b.batches.pair_stride,
+                        b.behavior_hidden.data(), b.grad_behavior.data(), behavior_->grads.data(),
+                        nullptr);
+  behavior_->adam_step(backend_, config_.adam, counters());
+}
+
 void OffGladiusTrainer::iteration_body() {
   sample_batches();
   for (int k = 0; k < config_.xi_steps; ++k) ascent_step(k);
   descent_step();
+  if (behavior_) behavior_step();
   if (q_sum_) backend_.add_to(q_sum_->params.data(), q_.params.data(), q_.total());
   backend_.increment(iteration_counter());
 }

@@ -50,6 +50,9 @@ void TrainerConfig::validate() const {
     check(std::isfinite(r.lr_decay) && r.lr_decay >= 0 && r.lr_decay <= 1, prefix + "lr_decay",
           str(r.lr_decay), "a decay rate k in [0, 1] of lr / (1 + k t) (0: off)");
     check(std::isfinite(r.init_bias), prefix + "init_bias", str(r.init_bias), "a finite value");
+    check(std::isfinite(r.support_filter) && r.support_filter >= 0 && r.support_filter <= 1,
+          prefix + "support_filter", str(r.support_filter),
+          "a threshold in [0, 1] of the behaviour filter (0: off)");
   }
 }
 
@@ -59,6 +62,11 @@ void TrainerConfig::refuse_off_gladius_options(const char* algo) const {
       throw std::invalid_argument(std::string(algo) + ": replica " + str(i) +
                                   " sets average_q, an Off-GLADIUS option; turn it off or train "
                                   "Off-GLADIUS");
+    }
+    if (replicas[i].support_filter != 0.0f) {
+      throw std::invalid_argument(std::string(algo) + ": replica " + str(i) +
+                                  " sets support_filter, an Off-GLADIUS option; set it to 0 or "
+                                  "train Off-GLADIUS");
     }
   }
 }

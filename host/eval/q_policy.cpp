@@ -1,6 +1,7 @@
 // Policies of trained Q networks: greedy argmax_a Q and softmax(Q / lambda), every slot's
 // observation (of every replica) in one forward on the backend.
 #include <algorithm>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -9,6 +10,7 @@
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
 #include "gladius/soft_bellman.hpp"
+#include "gladius/support_filter.hpp"
 #include "host/eval/policy_rng.hpp"
 
 namespace gladius {
@@ -17,11 +19,13 @@ namespace {
 // R replicas' Q networks, slots_per_replica slots each: slot s belongs to replica
 // s / slots_per_replica. Every act() runs one forward over all slots of all replicas (slots
 // without an episode compute a row that is ignored), so the number of rows never depends on
-// which episodes are still running, and a replica's rows are computed exactly as alone.
+// which episodes are still running, and a replica's rows are computed exactly as alone. With a
+// behaviour filter, a second forward of the behaviour network over the same rows.
 class QPolicy final : public BatchPolicy {
  public:
   QPolicy(Backend& backend, const MlpLayout& layout, std::span<const float> q_params,
-          QPolicyKind kind, std::vector<float> lambdas, int slots_per_replica)
+          QPolicyKind kind, std::vector<float> lambdas, int slots_per_replica,
+          const SupportFilter* filter)
       : backend_(backend),
         layout_(layout),
         kind_(kind),
@@ -57,7 +61,8 @@ class QPolicy final : public BatchPolicy {
         backend.allocate_array<float>(rows * static_cast<std::size_t>(layout.spec().output_dim));
     host_output_.resize(output_.size());
     pi_.resize(static_cast<std::size_t>(layout.spec().output_dim));
-    backend.synchronize();  // the upload may be asynchronous; q_params need not outlive this
+    if (filter != nullptr) set_filter(*filter, rows);
+    backend.synchronize();  // the uploads may be asynchronous; the params need not outlive this
   }
 
   int num_slots() const override { return slots_; }
@@ -82,14 +87,30 @@ class QPolicy final : public BatchPolicy {
                          output_.data());
     backend_.copy_to_host(host_output_.data(), output_.data(),
                           slots * static_cast<std::size_t>(num_actions) * sizeof(float));
+    if (filtered_) {
+      backend_.mlp_forward(*behavior_layout_, replicas_, per_replica_, behavior_params_.data(),
+                           input_.data(), static_cast<std::size_t>(per_replica_) * dim,
+                           behavior_hidden_.data(), behavior_output_.data());
+      backend_.copy_to_host(host_logits_.data(), behavior_output_.data(),
+                            slots * static_cast<std::size_t>(num_actions) * sizeof(float));
+    }
     for (std::size_t slot = 0; slot < slots; ++slot) {
       if (!active[slot]) continue;
-      const float* q = host_output_.data() + slot * static_cast<std::size_t>(num_actions);
+      const std::size_t row = slot * static_cast<std::size_t>(num_actions);
+      const float* q = host_output_.data() + row;
+      const std::size_t replica = slot / static_cast<std::size_t>(per_replica_);
+      const float tau = filtered_ ? tau_[replica] : 0.0f;
       if (kind_ == QPolicyKind::kGreedy) {
-        actions[slot] = static_cast<int>(std::max_element(q, q + num_actions) - q);
+        actions[slot] =
+            tau > 0.0f ? filtered_greedy_action(q, host_logits_.data() + row, num_actions, tau)
+                       : static_cast<int>(std::max_element(q, q + num_actions) - q);
       } else {
-        soft_policy(q, num_actions, lambdas_[slot / static_cast<std::size_t>(per_replica_)],
-                    pi_.data());
+        if (tau > 0.0f) {
+          filtered_soft_policy(q, host_logits_.data() + row, num_actions, lambdas_[replica], tau,
+                               pi_.data());
+        } else {
+          soft_policy(q, num_actions, lambdas_[replica], pi_.data());
+        }
         const Philox4x32 bits =
             eval::policy_draw(seeds_[slot], eval::PolicyStream::kSoftmax, steps_[slot]++);
         actions[slot] =
@@ -99,6 +120,54 @@ class QPolicy final : public BatchPolicy {
   }
 
   std::string name() const override {
+    std::string filter;
+    if (filtered_) {
+      const bool one_tau = std::all_of(tau_.begin(), tau_.end(),
+                                       [&](float t) { return t == tau_.front(); });
+      filter = one_tau ? " within the data's actions (tau " + std::to_string(tau_.front()) + ")"
+                       : std::string(" within the data's actions (each replica's tau)");
+    }
+    return base_name() + filter;
+  }
+
+ private:
+  void set_filter(const SupportFilter& f, std::size_t rows) {
+    behavior_layout_.emplace(f.spec);
+    const MlpSpec& q_spec = layout_.spec();
+    if (f.spec.input_dim != q_spec.input_dim || f.spec.output_dim != q_spec.output_dim) {
+      throw std::invalid_argument("support filter: the behaviour network (" + f.spec.describe() +
+                                  ") must read and score what the Q network (" +
+                                  q_spec.describe() + ") does");
+    }
+    if (f.params.size() != behavior_layout_->stride() * static_cast<std::size_t>(replicas_)) {
+      throw std::invalid_argument("support filter: expected " +
+                                  std::to_string(behavior_layout_->stride() * replicas_) +
+                                  " behaviour parameters, got " + std::to_string(f.params.size()));
+    }
+    if (f.tau.size() != static_cast<std::size_t>(replicas_)) {
+      throw std::invalid_argument("support filter: expected one tau per replica (" +
+                                  std::to_string(replicas_) + "), got " +
+                                  std::to_string(f.tau.size()));
+    }
+    for (float t : f.tau) {
+      if (!(t >= 0.0f && t <= 1.0f)) {
+        throw std::invalid_argument("support filter: tau must lie in [0, 1], got " +
+                                    std::to_string(t));
+      }
+    }
+    tau_ = f.tau;
+    filtered_ = true;
+    behavior_params_ = backend_.allocate_array<float>(f.params.size());
+    backend_.copy_to_device(behavior_params_.data(), f.params.data(),
+                            f.params.size() * sizeof(float));
+    behavior_hidden_ = backend_.allocate_array<float>(
+        std::max<std::size_t>(1, rows * behavior_layout_->hidden_total()));
+    behavior_output_ =
+        backend_.allocate_array<float>(rows * static_cast<std::size_t>(q_spec.output_dim));
+    host_logits_.resize(behavior_output_.size());
+  }
+
+  std::string base_name() const {
     if (kind_ == QPolicyKind::kGreedy) return "greedy";
     const bool one_lambda = std::all_of(lambdas_.begin(), lambdas_.end(),
                                         [&](float l) { return l == lambdas_.front(); });
@@ -106,7 +175,6 @@ class QPolicy final : public BatchPolicy {
                       : std::string("softmax (each replica's lambda)");
   }
 
- private:
   Backend& backend_;
   MlpLayout layout_;
   QPolicyKind kind_;
@@ -118,6 +186,12 @@ class QPolicy final : public BatchPolicy {
   std::vector<std::uint64_t> steps_;
   DeviceArray<float> params_, input_, hidden_, output_;
   std::vector<float> host_output_, pi_;
+  // The behaviour filter, when given.
+  bool filtered_ = false;
+  std::optional<MlpLayout> behavior_layout_;
+  std::vector<float> tau_;
+  DeviceArray<float> behavior_params_, behavior_hidden_, behavior_output_;
+  std::vector<float> host_logits_;
 };
 
 }  // namespace
@@ -143,17 +217,19 @@ QPolicyKind parse_q_policy_kind(std::string_view name) {
 
 std::unique_ptr<BatchPolicy> make_q_policy(Backend& backend, const MlpLayout& layout,
                                            std::span<const float> q_params, QPolicyKind kind,
-                                           float lambda, int num_slots) {
+                                           float lambda, int num_slots,
+                                           const SupportFilter* filter) {
   return std::make_unique<QPolicy>(backend, layout, q_params, kind, std::vector<float>{lambda},
-                                   num_slots);
+                                   num_slots, filter);
 }
 
 std::unique_ptr<BatchPolicy> make_replica_q_policy(Backend& backend, const MlpLayout& layout,
                                                    std::span<const float> q_params,
                                                    QPolicyKind kind, std::vector<float> lambdas,
-                                                   int slots_per_replica) {
+                                                   int slots_per_replica,
+                                                   const SupportFilter* filter) {
   return std::make_unique<QPolicy>(backend, layout, q_params, kind, std::move(lambdas),
-                                   slots_per_replica);
+                                   slots_per_replica, filter);
 }
 
 }  // namespace gladius

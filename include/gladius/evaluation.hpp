@@ -47,12 +47,23 @@ QPolicyKind parse_q_policy_kind(std::string_view name);
 // are not the action count).
 void check_q_network_fits(const MlpSpec& spec, std::string_view env_id, const std::string& origin);
 
+// The behaviour filter of a Q policy (gladius/support_filter.hpp): a behaviour network of
+// `spec` with R x MlpLayout(spec).stride() host floats in `params` (copied to the backend), and
+// each replica's threshold tau (0: that replica acts on all actions).
+struct SupportFilter {
+  MlpSpec spec;
+  std::span<const float> params;
+  std::vector<float> tau;
+};
+
 // A policy of the Q network `layout` with parameters `q_params` (layout.stride() host floats,
 // copied to the backend). All slots go through one Backend::mlp_forward per act().
-// `lambda` is used by kSoftmax only. The backend must outlive the policy.
+// `lambda` is used by kSoftmax only. With `filter` (one replica), both kinds act only on the
+// actions it admits. The backend must outlive the policy.
 std::unique_ptr<BatchPolicy> make_q_policy(Backend& backend, const MlpLayout& layout,
                                            std::span<const float> q_params, QPolicyKind kind,
-                                           float lambda, int num_slots);
+                                           float lambda, int num_slots,
+                                           const SupportFilter* filter = nullptr);
 
 // The policies of R = lambdas.size() Q networks at once: q_params holds R x layout.stride()
 // host floats, and slot s acts for replica s / slots_per_replica (with that replica's lambda).
@@ -61,7 +72,8 @@ std::unique_ptr<BatchPolicy> make_q_policy(Backend& backend, const MlpLayout& la
 std::unique_ptr<BatchPolicy> make_replica_q_policy(Backend& backend, const MlpLayout& layout,
                                                    std::span<const float> q_params,
                                                    QPolicyKind kind, std::vector<float> lambdas,
-                                                   int slots_per_replica);
+                                                   int slots_per_replica,
+                                                   const SupportFilter* filter = nullptr);
 
 // Runs one gladius::Policy (gladius/policies.hpp) per slot, made by make_policy(spec, env_id,
 // episode seed) at the start of every episode: "random", "heuristic", "heuristic:EPS".

@@ -1,7 +1,9 @@
 // The Off-GLADIUS scheduler: paper Algorithm 1 written once against the Backend
 // (docs/DESIGN.md section 1.10). Networks: "q" (the acting network) and "xi"; with iterate
 // averaging (a replica's average_q, docs/DESIGN.md section 12.5) "q_average" (then the acting
-// network, first), "q", "xi" and "q_sum", the window's running sum of Q.
+// network, first), "q", "xi" and "q_sum", the window's running sum of Q; with the behaviour
+// filter (a replica's support_filter, docs/DESIGN.md section 12.6) "behavior" last, the
+// behaviour model pi_b fitted to the dataset's actions.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +30,8 @@ class OffGladiusTrainer final : public Trainer {
   const TrainerConfig& common_config() const override { return config_; }
   const OffGladiusConfig& config() const { return config_; }
   const MlpLayout& xi_layout() const { return xi_.layout; }
+  // The behaviour network, or null when no replica filters its actions.
+  const Network* behavior() const { return behavior_.get(); }
 
   // Runs n iterations; with iterate averaging, closes every averaging window it reaches and
   // leaves the acting network of each replica that does not average equal to its Q.
@@ -45,6 +49,8 @@ class OffGladiusTrainer final : public Trainer {
   void sample_batches();
   void ascent_step(int k);
   void descent_step();
+  // One cross-entropy step of the behaviour network on the descent batch's (s, a).
+  void behavior_step();
   // The acting network of every averaging replica becomes its window's mean; the sum restarts.
   void close_average_window();
 
@@ -54,6 +60,9 @@ class OffGladiusTrainer final : public Trainer {
   // Iterate averaging, only when some replica averages (else both null): the acting network and
   // the running sum of Q over the current window, neither trained by Adam.
   std::unique_ptr<Network> q_average_, q_sum_;
+  // The behaviour filter's pi_b, only when some replica filters (else null). It reads the
+  // sampled batches and nothing of Q or xi, so Q and xi train exactly as without it.
+  std::unique_ptr<Network> behavior_;
   std::unique_ptr<Buffers> buffers_;
 };
 

@@ -40,6 +40,11 @@ struct ReplicaConfig {
   // Off-GLADIUS: act with the mean of Q's parameters over the last completed averaging window
   // (OffGladiusConfig::average_window) instead of Q's last iterate (docs/DESIGN.md section 12.5).
   bool average_q = false;
+  // Off-GLADIUS: act only with actions the dataset takes in the state (discrete BCQ's filter,
+  // docs/DESIGN.md section 12.6): argmax Q over the actions b with pi_b(b | s) >= tau *
+  // max pi_b, pi_b a behaviour network fitted beside Q. 0 (the paper): plain argmax Q; 1: the
+  // behaviour's most likely action. Changes acting only, never what Q and xi train.
+  float support_filter = 0.0f;
   bool operator==(const ReplicaConfig&) const = default;
 
   DescentShape descent_shape() const {
@@ -62,7 +67,7 @@ struct TrainerConfig {
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
   // Throws std::invalid_argument when a replica asks for an Off-GLADIUS-only option that
-  // `algo` (its name, for the message) does not have: average_q.
+  // `algo` (its name, for the message) does not have: average_q, support_filter.
   void refuse_off_gladius_options(const char* algo) const;
 
   // Upper bounds validate() enforces: beyond them the rows one iteration samples no longer fit

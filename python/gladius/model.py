@@ -54,10 +54,23 @@ class Model:
         """pi(. | s) = softmax(Q(s, .) / lambda): (N, A), or (A,)."""
         return self._apply(self._core.policy, obs, replica)
 
-    def act(self, obs, replica=0):
-        """The greedy action(s), argmax Q with ties to the lowest action, as numpy ints."""
-        q = self.q(np.asarray(obs, dtype=np.float32), replica)
-        return np.argmax(q, axis=-1)
+    support_filters = property(
+        lambda self: self._core.support_filters,
+        doc="Each replica's behaviour-filter threshold tau (0: acts on every action).")
+
+    def act(self, obs, replica=0, support_filter=None):
+        """The greedy action(s), argmax Q with ties to the lowest action, as numpy ints; with
+        the behaviour filter (support_filter tau > 0, by default the replica's training value)
+        argmax Q over the actions the run's behaviour network gives at least tau times its most
+        likely action's probability."""
+        tau = -1.0 if support_filter is None else float(support_filter)
+        if support_filter is not None and not 0.0 <= tau <= 1.0:
+            raise ValueError(f"support_filter must lie in [0, 1], got {support_filter}")
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        actions = self._core.act(np.ascontiguousarray(x.reshape(1, -1) if single else x),
+                                 replica, tau)
+        return actions[0] if single else actions
 
     def layers(self, replica=0, network=None):
         """A network's layers of one replica as numpy pairs (W of shape (out, in), b)."""

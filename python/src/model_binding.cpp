@@ -23,6 +23,7 @@
 #include "gladius/checkpoint.hpp"
 #include "gladius/mlp.hpp"
 #include "gladius/soft_bellman.hpp"
+#include "gladius/support_filter.hpp"
 #include "gladius/trainer.hpp"
 #include "host/cpu/mlp_reference.hpp"
 #include "numpy_arrays.hpp"
@@ -57,6 +58,11 @@ class Model {
     for (const ReplicaConfig& r : checkpoint_.common().replicas) l.push_back(r.lambda);
     return l;
   }
+  std::vector<float> support_filters() const {
+    std::vector<float> t;
+    for (const ReplicaConfig& r : checkpoint_.common().replicas) t.push_back(r.support_filter);
+    return t;
+  }
   std::vector<std::string> network_names() const {
     std::vector<std::string> names;
     for (const NetworkState& n : checkpoint_.state.networks) names.push_back(n.name);
@@ -69,7 +75,7 @@ class Model {
     std::vector<float> q(rows * static_cast<std::size_t>(num_actions()));
     {
       nb::gil_scoped_release release;
-      forward(obs.data(), rows, replica, q.data());
+      forward(checkpoint_.acting_network(), obs.data(), rows, replica, q.data());
     }
     return numpy_array(std::move(q), {rows, static_cast<std::size_t>(num_actions())});
   }
@@ -86,6 +92,39 @@ class Model {
     std::vector<float> q, pi;
     const std::size_t rows = soft(obs, replica, q, pi).size();
     return numpy_array(std::move(pi), {rows, static_cast<std::size_t>(num_actions())});
+  }
+
+  // (N,) greedy actions, argmax Q over the actions the behaviour filter admits at `tau`
+  // (gladius/support_filter.hpp; negative: the replica's training value, 0: every action).
+  nb::object act(const Observations& obs, int replica, float tau) const {
+    const std::size_t rows = check(obs, replica);
+    const ReplicaConfig& trained = checkpoint_.common().replicas.at(std::size_t(replica));
+    if (tau < 0.0f) tau = trained.support_filter;
+    if (!(tau <= 1.0f)) throw std::invalid_argument("support_filter must lie in [0, 1]");
+    const NetworkState* behavior = checkpoint_.state.find_network("behavior");
+    if (tau > 0.0f && behavior == nullptr) {
+      throw std::invalid_argument(file_.string() +
+                                  " holds no behaviour network (trained without "
+                                  "--support-filter): act with support_filter=0");
+    }
+    const std::size_t a = static_cast<std::size_t>(num_actions());
+    std::vector<float> q(rows * a), logits;
+    std::vector<std::int64_t> actions(rows);
+    {
+      nb::gil_scoped_release release;
+      forward(checkpoint_.acting_network(), obs.data(), rows, replica, q.data());
+      if (tau > 0.0f) {
+        logits.resize(rows * a);
+        forward(*behavior, obs.data(), rows, replica, logits.data());
+      }
+      for (std::size_t row = 0; row < rows; ++row) {
+        const float* qr = q.data() + row * a;
+        actions[row] = tau > 0.0f ? filtered_greedy_action(qr, logits.data() + row * a,
+                                                            static_cast<int>(a), tau)
+                                  : std::max_element(qr, qr + a) - qr;
+      }
+    }
+    return numpy_array(std::move(actions), {rows});
   }
 
   // The layers of a network of one replica, in order: (W, b) with W of shape (out, in), as
@@ -133,15 +172,18 @@ class Model {
     return obs.shape(0);
   }
 
-  void forward(const float* obs, std::size_t rows, int replica, float* q) const {
-    const std::vector<float> params = checkpoint_.acting_network().replica_params(replica);
+  // The outputs of `network` (of the acting network's input and output sizes) for `rows` rows.
+  void forward(const NetworkState& network, const float* obs, std::size_t rows, int replica,
+               float* out) const {
+    const MlpLayout layout(network.spec);
+    const std::vector<float> params = network.replica_params(replica);
     const std::size_t d = static_cast<std::size_t>(obs_dim());
     const std::size_t a = static_cast<std::size_t>(num_actions());
-    std::vector<float> hidden(std::max<std::size_t>(1, kRowsPerSlice * layout_.hidden_total()));
+    std::vector<float> hidden(std::max<std::size_t>(1, kRowsPerSlice * layout.hidden_total()));
     for (std::size_t row = 0; row < rows; row += kRowsPerSlice) {
       const std::size_t n = std::min(kRowsPerSlice, rows - row);
-      cpu::mlp_forward_reference<float>(layout_, static_cast<int>(n), params.data(), obs + row * d,
-                                        hidden.data(), q + row * a);
+      cpu::mlp_forward_reference<float>(layout, static_cast<int>(n), params.data(), obs + row * d,
+                                        hidden.data(), out + row * a);
     }
   }
 
@@ -155,7 +197,7 @@ class Model {
     pi.assign(rows * a, 0.0f);
     std::vector<float> v(rows);
     nb::gil_scoped_release release;
-    forward(obs.data(), rows, replica, q.data());
+    forward(checkpoint_.acting_network(), obs.data(), rows, replica, q.data());
     for (std::size_t row = 0; row < rows; ++row) {
       v[row] = soft_policy(q.data() + row * a, static_cast<int>(a), lambda, pi.data() + row * a);
     }
@@ -182,9 +224,11 @@ void bind_model(nb::module_& m) {
       .def_prop_ro("hidden", &Model::hidden)
       .def_prop_ro("lambdas", &Model::lambdas)
       .def_prop_ro("network_names", &Model::network_names)
+      .def_prop_ro("support_filters", &Model::support_filters)
       .def("q", &Model::q, nb::arg("obs"), nb::arg("replica"))
       .def("value", &Model::value, nb::arg("obs"), nb::arg("replica"))
       .def("policy", &Model::policy, nb::arg("obs"), nb::arg("replica"))
+      .def("act", &Model::act, nb::arg("obs"), nb::arg("replica"), nb::arg("support_filter"))
       .def("layers", &Model::layers, nb::arg("replica"), nb::arg("network"));
 }
 
