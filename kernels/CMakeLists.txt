@@ -7,6 +7,7 @@ add_library(gladius_kernels OBJECT
   ascent_gradient.cu
   soft_bellman.cu
   cql.cu
+  behavior_cloning.cu
   optidice.cu
   adam.cu
   sample_gather.cu

@@ -10,6 +10,7 @@
 #include <cstdint>
 
 #include "gladius/adam.hpp"
+#include "gladius/behavior_cloning.hpp"
 #include "gladius/cql.hpp"
 #include "gladius/optidice.hpp"
 #include "gladius/sample_layout.hpp"
@@ -71,6 +72,7 @@ void ascent_gradient(const MlpShape& shape, const AscentArgs& loss, const float*
 void soft_bellman_descent(const DescentArgs& args, cudaStream_t stream);
 void soft_bellman_ascent(const AscentArgs& args, cudaStream_t stream);
 void cql_loss(const CqlArgs& args, cudaStream_t stream);
+void behavior_cloning_loss(const BehaviorCloningArgs& args, cudaStream_t stream);
 void optidice_loss(const OptiDiceArgs& args, cudaStream_t stream);
 // dst[i] += src[i]; count > 0.
 void add_to(float* dst, const float* src, std::size_t count, cudaStream_t stream);

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "gladius/adam.hpp"
+#include "gladius/behavior_cloning.hpp"
 #include "gladius/cql.hpp"
 #include "gladius/optidice.hpp"
 #include "gladius/sample_layout.hpp"
@@ -83,6 +84,15 @@ void CqlArgs::validate() const {
   check.pointer("mask", mask);
   check.pointer("grad_q", grad_q);
   check.pointer("metrics", metrics);
+}
+
+void BehaviorCloningArgs::validate() const {
+  const ArgumentCheck check("behavior_cloning_loss");
+  check.loss_shape(replicas, batch, actions);
+  check.pointer("logits", logits);
+  check.pointer("action", action);
+  check.pointer("grad_logits", grad_logits);
+  check.pointer("loss_sum", loss_sum);
 }
 
 void OptiDiceArgs::validate() const {

@@ -19,6 +19,7 @@
 #include "gladius/philox.hpp"
 #include "gladius/soft_bellman.hpp"
 #include "host/cpu/adam_kernels.hpp"
+#include "host/cpu/behavior_cloning_reference.hpp"
 #include "host/cpu/cql_reference.hpp"
 #include "host/cpu/gemm_kernels.hpp"
 #include "host/cpu/mlp_chunks.hpp"
@@ -218,6 +219,16 @@ class CpuBackend final : public Backend {
       m[kDescentSteps] += 1.0f;
       m[kAscentLossSum] += result.conservative;
       m[kAscentSteps] += 1.0f;
+    });
+  }
+
+  void behavior_cloning_loss(const BehaviorCloningArgs& a) override {
+    a.validate();
+    const std::size_t rows = static_cast<std::size_t>(a.batch);
+    const std::size_t block = rows * static_cast<std::size_t>(a.actions);
+    for_replicas(a.replicas, [&](int r) {
+      a.loss_sum[r] += cpu::behavior_cloning_batch<float>(
+          a.batch, a.actions, a.logits + r * block, a.action + r * rows, a.grad_logits + r * block);
     });
   }
 

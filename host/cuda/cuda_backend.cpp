@@ -276,6 +276,12 @@ void CudaBackend::cql_loss(const CqlArgs& args) {
   kernels::cql_loss(args, stream_);
 }
 
+void CudaBackend::behavior_cloning_loss(const BehaviorCloningArgs& args) {
+  args.validate();
+  require_replicas("behavior_cloning_loss", args.replicas);
+  kernels::behavior_cloning_loss(args, stream_);
+}
+
 void CudaBackend::optidice_loss(const OptiDiceArgs& args) {
   args.validate();
   require_replicas("optidice_loss", args.replicas);

@@ -45,6 +45,7 @@ class CudaBackend final : public Backend {
                        std::size_t input_replica_stride, float* hidden, float* output,
                        const AscentArgs& loss, float* grad_params) override;
   void cql_loss(const CqlArgs& args) override;
+  void behavior_cloning_loss(const BehaviorCloningArgs& args) override;
   void optidice_loss(const OptiDiceArgs& args) override;
   void adam_step(const AdamArgs& args) override;
   void sample_transitions(const DatasetView& data, const SampleArgs& args) override;

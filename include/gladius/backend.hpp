@@ -1,7 +1,7 @@
 // The Backend: coarse, stream-ordered operations on device-resident arrays (docs/DESIGN.md §2).
 // The memory types are in gladius/device_memory.hpp; each operation's argument struct sits beside
-// the row math it runs (soft_bellman.hpp, cql.hpp, optidice.hpp, adam.hpp, sample_layout.hpp),
-// with a validate() that both backends call before they run it.
+// the row math it runs (soft_bellman.hpp, cql.hpp, behavior_cloning.hpp, optidice.hpp, adam.hpp,
+// sample_layout.hpp), with a validate() that both backends call before they run it.
 //
 // Every array an operation touches lives in memory the backend allocated (host memory for the
 // CPU backend, device memory for CUDA). Operations carry a leading replica dimension R: array
@@ -17,6 +17,7 @@
 #include <string_view>
 
 #include "gladius/adam.hpp"
+#include "gladius/behavior_cloning.hpp"
 #include "gladius/cql.hpp"
 #include "gladius/device_memory.hpp"
 #include "gladius/loss_metrics.hpp"
@@ -73,6 +74,7 @@ class Backend {
                                std::size_t input_replica_stride, float* hidden, float* output,
                                const AscentArgs& loss, float* grad_params);
   virtual void cql_loss(const CqlArgs& args) = 0;
+  virtual void behavior_cloning_loss(const BehaviorCloningArgs& args) = 0;
   virtual void optidice_loss(const OptiDiceArgs& args) = 0;
   virtual void adam_step(const AdamArgs& args) = 0;
   virtual void sample_transitions(const DatasetView& data, const SampleArgs& args) = 0;

@@ -3,6 +3,7 @@
 
 #include "gladius/adam.hpp"
 #include "gladius/backend.hpp"
+#include "gladius/behavior_cloning.hpp"
 #include "gladius/checkpoint.hpp"
 #include "gladius/collection.hpp"
 #include "gladius/cql.hpp"

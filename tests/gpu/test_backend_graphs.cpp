@@ -315,6 +315,13 @@ TEST_F(CudaBackendTest, RefusesWithTheCpuBackendsMessages) {
   c.batch = 0;
   c.actions = 2;
   EXPECT_EQ(message([&] { cuda_->cql_loss(c); }), message([&] { cpu->cql_loss(c); }));
+  BehaviorCloningArgs bc;
+  bc.replicas = 1;
+  bc.batch = 8;
+  bc.actions = 3;  // every pointer null: the first checked is named
+  const std::string cloning = message([&] { cuda_->behavior_cloning_loss(bc); });
+  EXPECT_EQ(cloning, "behavior_cloning_loss: logits must not be null");
+  EXPECT_EQ(cloning, message([&] { cpu->behavior_cloning_loss(bc); }));
   DatasetView view;
   SampleArgs s;
   s.replicas = 1;

@@ -1,7 +1,7 @@
-// The baselines' backend ops on CUDA against the CPU backend: the discrete-CQL and OptiDICE
-// losses, the device-to-device copy (eagerly and captured in a repeat() graph), add_to, and a
-// few training iterations of each trainer end to end (graph replay and CQL target updates
-// included).
+// The baselines' backend ops on CUDA against the CPU backend: the discrete-CQL, behaviour-cloning
+// and OptiDICE losses, the device-to-device copy (eagerly and captured in a repeat() graph),
+// add_to, and a few training iterations of each trainer end to end (graph replay and CQL target
+// updates included).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -93,6 +93,65 @@ TEST_F(CudaBaselines, CqlLossMatchesCpu) {
     const CqlResult cpu = run_cql(*cpu_, in, s.alpha);
     EXPECT_LE(relative_error(gpu.grad, cpu.grad), 1e-5) << "grad_q";
     EXPECT_LE(relative_error(gpu.metrics, cpu.metrics), 1e-5) << "metrics";
+  }
+}
+
+struct BehaviorCloningResult {
+  std::vector<float> grad, loss_sum;
+};
+
+// Two calls, so loss_sum's accumulation is compared too; logits uniform in [-magnitude,
+// magnitude], loss_sum starting at random values.
+BehaviorCloningResult run_behavior_cloning(Backend& backend, int replicas, int batch, int actions,
+                                           const std::vector<float>& logits_host,
+                                           const std::vector<std::int32_t>& action_host,
+                                           const std::vector<float>& loss_sum_host) {
+  auto logits = upload(backend, logits_host);
+  auto action = upload(backend, action_host);
+  auto loss_sum = upload(backend, loss_sum_host);
+  auto grad = gpu_test::poisoned(backend, logits_host.size());
+  BehaviorCloningArgs args;
+  args.replicas = replicas;
+  args.batch = batch;
+  args.actions = actions;
+  args.logits = logits.data();
+  args.action = action.data();
+  args.grad_logits = grad.data();
+  args.loss_sum = loss_sum.data();
+  backend.behavior_cloning_loss(args);
+  backend.behavior_cloning_loss(args);
+  return {download(backend, grad), download(backend, loss_sum)};
+}
+
+TEST_F(CudaBaselines, BehaviorCloningLossMatchesCpu) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  struct Shape {
+    int replicas, batch, actions;
+    float magnitude;
+  };
+  for (const Shape& s :
+       {Shape{1, 1, 1, 5.0f}, Shape{3, 1024, 2, 5.0f}, Shape{2, 257, 3, 5.0f},
+        Shape{4, 1000, 64, 5.0f}, Shape{1, 4096, 4, 5.0f}, Shape{3, 333, 18, 80.0f}}) {
+    SCOPED_TRACE("R " + std::to_string(s.replicas) + " B " + std::to_string(s.batch) + " A " +
+                 std::to_string(s.actions) + " |logits| <= " + std::to_string(s.magnitude));
+    const std::size_t rows = std::size_t(s.replicas) * s.batch;
+    const std::vector<float> logits =
+        gpu_test::random_floats(rows * s.actions, rng, -s.magnitude, s.magnitude);
+    const std::vector<std::int32_t> action =
+        gpu_test::random_transitions(rows, s.actions, rng).action;
+    const std::vector<float> loss_sum = gpu_test::random_floats(s.replicas, rng, 0.0f, 10.0f);
+    const BehaviorCloningResult gpu =
+        run_behavior_cloning(*cuda_, s.replicas, s.batch, s.actions, logits, action, loss_sum);
+    const BehaviorCloningResult cpu =
+        run_behavior_cloning(*cpu_, s.replicas, s.batch, s.actions, logits, action, loss_sum);
+    EXPECT_LE(relative_error(gpu.grad, cpu.grad), 1e-5) << "grad_logits";
+    EXPECT_LE(relative_error(gpu.loss_sum, cpu.loss_sum), 1e-5) << "loss_sum";
+    // The block reduction's order depends on the batch size alone: a rerun gives the same bits.
+    const BehaviorCloningResult again =
+        run_behavior_cloning(*cuda_, s.replicas, s.batch, s.actions, logits, action, loss_sum);
+    EXPECT_TRUE(gpu_test::bit_equal(again.loss_sum, gpu.loss_sum)) << "loss_sum is deterministic";
+    EXPECT_TRUE(gpu_test::bit_equal(again.grad, gpu.grad)) << "grad_logits is deterministic";
   }
 }
 

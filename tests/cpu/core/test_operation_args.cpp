@@ -73,6 +73,47 @@ TEST(OperationArgs, EachLossNamesTheFirstMissingFieldOnBothPaths) {
   EXPECT_EQ(message_of([&] { backend->adam_step(adam); }), "adam_step: step_size must not be null");
 }
 
+TEST(OperationArgs, BehaviorCloningNamesEachBadField) {
+  auto backend = make_cpu_backend(1);
+  Storage st;
+  const auto valid = [&] {
+    BehaviorCloningArgs a;
+    a.replicas = 1;
+    a.batch = 2;
+    a.actions = 2;
+    a.logits = st.f();
+    a.action = st.actions.data();
+    a.grad_logits = st.f() + 64;
+    a.loss_sum = st.f() + 128;
+    return a;
+  };
+  EXPECT_EQ(message_of([&] { valid().validate(); }), "(accepted)");
+  EXPECT_EQ(message_of([&] { backend->behavior_cloning_loss(valid()); }), "(accepted)");
+
+  struct Case {
+    std::function<void(BehaviorCloningArgs&)> change;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {[](BehaviorCloningArgs& a) { a.replicas = 0; }, "replicas must be > 0 (got 0)"},
+      {[](BehaviorCloningArgs& a) { a.batch = 0; }, "batch must be > 0 (got 0)"},
+      {[](BehaviorCloningArgs& a) { a.actions = 0; }, "actions must be in [1, 64] (got 0)"},
+      {[](BehaviorCloningArgs& a) { a.actions = kMaxActions + 1; },
+       "actions must be in [1, 64] (got 65)"},
+      {[](BehaviorCloningArgs& a) { a.logits = nullptr; }, "logits must not be null"},
+      {[](BehaviorCloningArgs& a) { a.action = nullptr; }, "action must not be null"},
+      {[](BehaviorCloningArgs& a) { a.grad_logits = nullptr; }, "grad_logits must not be null"},
+      {[](BehaviorCloningArgs& a) { a.loss_sum = nullptr; }, "loss_sum must not be null"},
+  };
+  for (const Case& c : cases) {
+    BehaviorCloningArgs a = valid();
+    c.change(a);
+    const std::string expected = "behavior_cloning_loss: " + c.message;
+    EXPECT_EQ(message_of([&] { a.validate(); }), expected);
+    EXPECT_EQ(message_of([&] { backend->behavior_cloning_loss(a); }), expected);
+  }
+}
+
 TEST(OperationArgs, TheSamplerRefusesAnEmptyOrOversizedDataset) {
   auto backend = make_cpu_backend(1);
   Storage st;
