@@ -64,7 +64,8 @@ void run_eval(const EvalOptions& o) {
     const NetworkState* behavior = c.state.find_network("behavior");
     if (tau > 0.0f && behavior == nullptr) {
       throw std::invalid_argument(
-          file.string() + " holds no behaviour network: the run was trained without "
+          file.string() +
+          " holds no behaviour network: the run was trained without "
           "--support-filter, so there is nothing to filter with; retrain with --support-filter "
           "TAU, or evaluate with --support-filter 0");
     }
@@ -75,9 +76,9 @@ void run_eval(const EvalOptions& o) {
       filter = SupportFilter{behavior->spec, behavior_params, {tau}};
     }
     backend = make_backend(o.backend);
-    policy = make_q_policy(*backend, MlpLayout(acting.spec), acting.replica_params(o.replica),
-                           parse_q_policy_kind(o.policy), lambda, slots,
-                           filter ? &*filter : nullptr);
+    policy =
+        make_q_policy(*backend, MlpLayout(acting.spec), acting.replica_params(o.replica),
+                      parse_q_policy_kind(o.policy), lambda, slots, filter ? &*filter : nullptr);
     described = policy->name() + " of replica " + std::to_string(o.replica) + " in " +
                 file.string() + " (iteration " + std::to_string(c.iteration()) + ")";
   } else {

@@ -102,10 +102,11 @@ void register_export_command(CLI::App& app) {
   cmd->add_option("--format", o->format, "safetensors, onnx or npz")->required();
   cmd->add_option("--out", o->out, "File to write")->required();
   add_number_option(cmd, "--replica", o->replica, "Which replica of the run (default 0)");
-  cmd->add_option("--network", o->network,
-                  "Which network, as the checkpoint's algorithm names them: q, xi, q_average, "
-                  "q_sum, behavior, target, policy, nu or w (default: the acting one: q, q_average with "
-                  "--average-q, OptiDICE's policy)");
+  cmd->add_option(
+      "--network", o->network,
+      "Which network, as the checkpoint's algorithm names them: q, xi, q_average, "
+      "q_sum, behavior, target, policy, nu or w (default: the acting one: q, q_average with "
+      "--average-q, OptiDICE's policy)");
   cmd->add_flag("--force", o->force, "Replace --out if it exists");
   cmd->callback([o] { run_export(*o); });
 }

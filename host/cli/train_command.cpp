@@ -282,7 +282,7 @@ class MetricsLog {
         "support_filter,td_term,"
         "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
     for (int a = 0; a < num_actions; ++a) header += "greedy_a" + std::to_string(a) + ',';
-    return header + "it_per_s,elapsed_s,eval_return,eval_std\n";
+    return header + "behavior_loss,it_per_s,elapsed_s,eval_return,eval_std\n";
   }
   // `probe` is set for Off-GLADIUS only; the baselines leave its columns and the loss
   // diagnostics empty.
@@ -322,6 +322,7 @@ class MetricsLog {
           line["q_grad_norm"] = probe->q_grad_norm[r];
           line["xi_grad_norm"] = probe->xi_grad_norm[r];
           line["greedy_share"] = probe->greedy_share[r];
+          if (!probe->behavior_loss.empty()) line["behavior_loss"] = probe->behavior_loss[r];
         }
         out_ << line.dump() << "\n";
       } else {
@@ -336,8 +337,10 @@ class MetricsLog {
                << m.max_abs_q[r] << ',' << probe->q_grad_norm[r] << ',' << probe->xi_grad_norm[r]
                << ',';
           for (double share : probe->greedy_share[r]) out_ << share << ',';
+          if (!probe->behavior_loss.empty()) out_ << probe->behavior_loss[r];
+          out_ << ',';
         } else {
-          out_ << std::string(6 + static_cast<std::size_t>(num_actions_), ',');
+          out_ << std::string(7 + static_cast<std::size_t>(num_actions_), ',');
         }
         out_ << it_per_s << ',' << elapsed << ',';
         if (e) {

@@ -46,6 +46,15 @@ void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config,
           r.lr_decay = 1e-4f;
         }
       }
+      // Where LunarLander's greedy policies fail, they leave the data: they pick actions the
+      // data rarely takes in that state and reach states it does not hold. Acting only with the
+      // actions a behaviour network gives at least 0.3 of its top probability lifted the
+      // preset's Q by about 100 on every LunarLander replica measured and cost nothing on
+      // Acrobot; training is unchanged (docs/REPRODUCTION.md section 2.7). CartPole-v1 is not
+      // measured with it and keeps the plain greedy policy.
+      if (env_id == "LunarLander-v3" || env_id == "Acrobot-v1") {
+        for (ReplicaConfig& r : config.replicas) r.support_filter = 0.3f;
+      }
       return;
     case OffGladiusPreset::kAuthors:
       // The authors' public code (gym_tuned.json): gamma 0.95, three hidden layers of 128,

@@ -49,6 +49,7 @@ struct OffGladiusTrainer::Buffers {
   // The behaviour network's activations, logits and their gradient on the descent batch's s,
   // and its cross-entropy summed over the iterations since the last read.
   DeviceArray<float> behavior_hidden, behavior_logits, grad_behavior, behavior_loss;
+  std::int64_t behavior_loss_since = 0;  // the iteration at which behavior_loss was last read
 };
 
 OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffGladiusConfig config)
@@ -72,9 +73,9 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   register_network(xi_);
   if (averages) register_network(*q_sum_);
   if (filters_actions(config_)) {
-    behavior_ = std::make_unique<Network>(
-        backend, "behavior", MlpSpec{data.obs_dim, config_.hidden, data.num_actions}, replicas(),
-        kBehaviorStep);
+    behavior_ = std::make_unique<Network>(backend, "behavior",
+                                          MlpSpec{data.obs_dim, config_.hidden, data.num_actions},
+                                          replicas(), kBehaviorStep);
     register_network(*behavior_);
   }
   Buffers& b = *buffers_;
@@ -264,6 +265,14 @@ void OffGladiusTrainer::close_average_window() {
   backend_.fill_zero(q_sum_->params.data(), q_sum_->total() * sizeof(float));
 }
 
+void OffGladiusTrainer::restore_state(const TrainerState& state) {
+  Trainer::restore_state(state);
+  if (!behavior_) return;
+  backend_.fill_zero(buffers_->behavior_loss.data(),
+                     buffers_->behavior_loss.size() * sizeof(float));
+  buffers_->behavior_loss_since = iteration();
+}
+
 std::optional<ProbeDiagnostics> OffGladiusTrainer::probe(const std::vector<float>& probe_obs,
                                                          int rows) const {
   const int R = replicas();
@@ -302,6 +311,16 @@ std::optional<ProbeDiagnostics> OffGladiusTrainer::probe(const std::vector<float
       share[static_cast<std::size_t>(std::max_element(row, row + A) - row)] += 1.0 / double(n);
     }
     p.greedy_share.push_back(std::move(share));
+  }
+  if (behavior_) {
+    // The cross-entropy sums since the last probe become means, and start again.
+    Buffers& b = *buffers_;
+    const std::vector<float> sums = download(backend_, b.behavior_loss.data(), R);
+    const double steps =
+        static_cast<double>(std::max<std::int64_t>(1, iteration() - b.behavior_loss_since));
+    for (float s : sums) p.behavior_loss.push_back(s / steps);
+    backend_.fill_zero(b.behavior_loss.data(), R * sizeof(float));
+    b.behavior_loss_since = iteration();
   }
   return p;
 }

@@ -18,10 +18,10 @@ namespace gladius {
 // Independent streams derived from a replica's seed (splitmix64 of splitmix64(seed) ^ stream).
 std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream);
 inline constexpr std::uint64_t kSamplerStream = 0x73616d706c6572ull;
-inline constexpr std::uint64_t kFirstNetworkInitStream = 0x715f696e6974ull;     // Q, or a policy
-inline constexpr std::uint64_t kSecondNetworkInitStream = 0x78695f696e6974ull;  // xi, or w
+inline constexpr std::uint64_t kFirstNetworkInitStream = 0x715f696e6974ull;       // Q, or a policy
+inline constexpr std::uint64_t kSecondNetworkInitStream = 0x78695f696e6974ull;    // xi, or w
 inline constexpr std::uint64_t kBehaviorNetworkInitStream = 0x62635f696e6974ull;  // pi_b
-inline constexpr std::uint64_t kThirdNetworkInitStream = 0x6e755f696e6974ull;   // nu
+inline constexpr std::uint64_t kThirdNetworkInitStream = 0x6e755f696e6974ull;     // nu
 
 template <class T>
 void upload(Backend& backend, DeviceArray<T>& dst, const std::vector<T>& src) {

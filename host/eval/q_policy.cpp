@@ -101,9 +101,9 @@ class QPolicy final : public BatchPolicy {
       const std::size_t replica = slot / static_cast<std::size_t>(per_replica_);
       const float tau = filtered_ ? tau_[replica] : 0.0f;
       if (kind_ == QPolicyKind::kGreedy) {
-        actions[slot] =
-            tau > 0.0f ? filtered_greedy_action(q, host_logits_.data() + row, num_actions, tau)
-                       : static_cast<int>(std::max_element(q, q + num_actions) - q);
+        actions[slot] = tau > 0.0f
+                            ? filtered_greedy_action(q, host_logits_.data() + row, num_actions, tau)
+                            : static_cast<int>(std::max_element(q, q + num_actions) - q);
       } else {
         if (tau > 0.0f) {
           filtered_soft_policy(q, host_logits_.data() + row, num_actions, lambdas_[replica], tau,
@@ -122,8 +122,8 @@ class QPolicy final : public BatchPolicy {
   std::string name() const override {
     std::string filter;
     if (filtered_) {
-      const bool one_tau = std::all_of(tau_.begin(), tau_.end(),
-                                       [&](float t) { return t == tau_.front(); });
+      const bool one_tau =
+          std::all_of(tau_.begin(), tau_.end(), [&](float t) { return t == tau_.front(); });
       filter = one_tau ? " within the data's actions (tau " + std::to_string(tau_.front()) + ")"
                        : std::string(" within the data's actions (each replica's tau)");
     }
@@ -136,8 +136,8 @@ class QPolicy final : public BatchPolicy {
     const MlpSpec& q_spec = layout_.spec();
     if (f.spec.input_dim != q_spec.input_dim || f.spec.output_dim != q_spec.output_dim) {
       throw std::invalid_argument("support filter: the behaviour network (" + f.spec.describe() +
-                                  ") must read and score what the Q network (" +
-                                  q_spec.describe() + ") does");
+                                  ") must read and score what the Q network (" + q_spec.describe() +
+                                  ") does");
     }
     if (f.params.size() != behavior_layout_->stride() * static_cast<std::size_t>(replicas_)) {
       throw std::invalid_argument("support filter: expected " +

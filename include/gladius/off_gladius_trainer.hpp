@@ -40,6 +40,9 @@ class OffGladiusTrainer final : public Trainer {
   // Gradient norms of the last Q and xi updates and greedy-action shares on `probe_obs`.
   std::optional<ProbeDiagnostics> probe(const std::vector<float>& probe_obs,
                                         int rows) const override;
+  // The base's restore; the behaviour network's cross-entropy mean then starts at the restored
+  // iteration (its sum is a diagnostic, not part of the state).
+  void restore_state(const TrainerState& state) override;
 
  private:
   struct Buffers;

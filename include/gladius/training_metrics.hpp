@@ -29,6 +29,9 @@ struct ProbeDiagnostics {
   std::vector<double> q_grad_norm;
   std::vector<double> xi_grad_norm;
   std::vector<std::vector<double>> greedy_share;  // replica x action
+  // With the behaviour filter: the behaviour network's mean cross-entropy on the descent batches
+  // since the last probe, per replica (else empty).
+  std::vector<double> behavior_loss;
 };
 
 }  // namespace gladius

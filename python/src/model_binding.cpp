@@ -120,7 +120,7 @@ class Model {
       for (std::size_t row = 0; row < rows; ++row) {
         const float* qr = q.data() + row * a;
         actions[row] = tau > 0.0f ? filtered_greedy_action(qr, logits.data() + row * a,
-                                                            static_cast<int>(a), tau)
+                                                           static_cast<int>(a), tau)
                                   : std::max_element(qr, qr + a) - qr;
       }
     }

@@ -111,3 +111,43 @@ def test_refusals(trained_run, tmp_path):
         gladius.load(bad)
     with pytest.raises(RuntimeError, match="checkpoint"):
         gladius.load(tmp_path)  # a folder without checkpoints
+
+
+def behaviour_logits(model, obs, replica=0):
+    """The stored behaviour network's logits, by numpy from its layers (ReLU between them)."""
+    x = np.asarray(obs, dtype=np.float64)
+    layers = model.layers(replica, network="behavior")
+    for i, (w, b) in enumerate(layers):
+        x = x @ w.T.astype(np.float64) + b
+        if i < len(layers) - 1:
+            x = np.maximum(x, 0.0)
+    return x
+
+
+def test_act_keeps_to_the_actions_the_behaviour_filter_admits(cartpole, trained_run, tmp_path):
+    run = gladius.train(
+        cartpole.dataset, backend="cpu", seeds=1, out=tmp_path / "filtered", force=True,
+        iters=300, support_filter=0.5, hidden=[64, 64], batch=256, log_every=100, verbose=False,
+    )
+    model = run.load()
+    assert model.support_filters == [0.5]
+    assert "behavior" in model.network_names
+    obs = observations(300)
+    q = model.q(obs).astype(np.float64)
+    z = behaviour_logits(model, obs)
+    for tau in (0.5, 0.9):
+        admitted = z >= z.max(axis=1, keepdims=True) + np.log(tau)
+        expected = np.where(admitted, q, -np.inf).argmax(axis=1)
+        got = model.act(obs, support_filter=tau)
+        # A row whose two logits lie within float32 rounding of the threshold may go either way.
+        margin = np.abs(z - (z.max(axis=1, keepdims=True) + np.log(tau))).min(axis=1)
+        clear = margin > 1e-4
+        np.testing.assert_array_equal(got[clear], expected[clear])
+    np.testing.assert_array_equal(model.act(obs), model.act(obs, support_filter=0.5))
+    np.testing.assert_array_equal(model.act(obs, support_filter=0), np.argmax(q, axis=1))
+    assert model.act(obs[3]) == model.act(obs)[3]
+    with pytest.raises(ValueError, match="support_filter"):
+        model.act(obs, support_filter=1.5)
+    # A run trained without the filter has no behaviour network to filter with.
+    with pytest.raises(ValueError, match="behaviour network"):
+        trained_run.load().act(obs, support_filter=0.5)

@@ -133,6 +133,50 @@ TEST_F(StabiliserFlags, AverageQJoinsTheGridAndActsWithTheMean) {
   EXPECT_NE(last.out, mean.out);
 }
 
+// --support-filter joins the grid; the filter changes acting only, its behaviour network's
+// cross-entropy reaches the metrics, and `gladius eval` acts through the stored network (or says
+// why it cannot).
+TEST_F(StabiliserFlags, SupportFilterJoinsTheGridAndEvalActsThroughIt) {
+  const fs::path out = dir() / "filter";
+  const CliResult r = run(train(out) + "--support-filter 0,0.5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = read_rows(out / "metrics.csv");
+  ASSERT_EQ(rows.size(), 2u * 2u);
+  EXPECT_EQ(rows[0].at("support_filter"), "0");
+  EXPECT_EQ(rows[1].at("support_filter"), "0.5");
+  EXPECT_EQ(rows[0].at("descent_loss"), rows[1].at("descent_loss"));  // same seed, same training
+  for (const auto& row : rows) {
+    ASSERT_FALSE(row.at("behavior_loss").empty());
+    EXPECT_GT(std::stod(row.at("behavior_loss")), 0.0);
+  }
+  const auto config = nlohmann::json::parse(test::read_text(out / "run.json")).at("config");
+  EXPECT_EQ(config.at("replicas").at(1).at("support_filter"), 0.5);
+
+  const fs::path cartpole = dir() / "cartpole";
+  ASSERT_EQ(run("collect --env CartPole-v1 --behavior heuristic:0.3 --transitions 3000 "
+                "--random-transitions 1000 --out " +
+                quoted(cartpole))
+                .exit_code,
+            0);
+  const std::string trained = "train --dataset " + quoted(cartpole) +
+                              " --iters 30 --log-every 10 --batch 64 --hidden 16 --xi-steps 1 ";
+  const fs::path filtered = dir() / "cp-filter", plain = dir() / "cp-plain";
+  ASSERT_EQ(run(trained + "--support-filter 0.5 --out " + quoted(filtered)).exit_code, 0);
+  ASSERT_EQ(run(trained + "--out " + quoted(plain)).exit_code, 0);
+  const std::string eval = "eval --env CartPole-v1 --policy greedy --episodes 2 --checkpoint ";
+  const CliResult within = run(eval + quoted(filtered));
+  ASSERT_EQ(within.exit_code, 0) << within.err;
+  EXPECT_THAT(within.out, HasSubstr("within the data's actions (tau 0.5"));
+  const CliResult off = run(eval + quoted(filtered) + " --support-filter 0");
+  ASSERT_EQ(off.exit_code, 0) << off.err;
+  EXPECT_THAT(off.out, ::testing::Not(HasSubstr("within the data's actions")));
+  const CliResult none = run(eval + quoted(plain) + " --support-filter 0.5");
+  EXPECT_NE(none.exit_code, 0);
+  EXPECT_THAT(none.err, HasSubstr("holds no behaviour network"));
+  EXPECT_NE(run(train(dir() / "bad") + "--support-filter 1.5").exit_code, 0);
+  EXPECT_NE(run(train(dir() / "cql") + "--algo cql --support-filter 0.5").exit_code, 0);
+}
+
 TEST_F(StabiliserFlags, PresetsApplyAndFlagsOverrideThem) {
   const fs::path out = dir() / "stable";
   const CliResult r = run(train(out) + "--preset stable --grad-clip 2");

@@ -325,7 +325,15 @@ TEST(Presets, EachPresetSetsWhatItSays) {
   EXPECT_EQ(c.replicas[1].seed, 8u);
   EXPECT_EQ(c.replicas[1].lr_q, ReplicaConfig{}.lr_q);  // Acrobot keeps its step
   EXPECT_EQ(c.replicas[1].lr_decay, 0.0f);
+  EXPECT_EQ(c.replicas[1].support_filter, 0.0f);  // no environment named: no filter
   c.validate();
+
+  OffGladiusConfig acrobot = paper;
+  apply_off_gladius_preset(OffGladiusPreset::kStable, acrobot, "Acrobot-v1");
+  EXPECT_EQ(acrobot.replicas.front().support_filter, 0.3f);
+  OffGladiusConfig cartpole = OffGladiusConfig::paper_defaults("CartPole-v1");
+  apply_off_gladius_preset(OffGladiusPreset::kStable, cartpole, "CartPole-v1");
+  EXPECT_EQ(cartpole.replicas.front().support_filter, 0.0f);
 
   OffGladiusConfig lunar = OffGladiusConfig::paper_defaults("LunarLander-v3");
   apply_off_gladius_preset(OffGladiusPreset::kStable, lunar, "LunarLander-v3");
@@ -333,6 +341,7 @@ TEST(Presets, EachPresetSetsWhatItSays) {
   EXPECT_EQ(lunar.replicas.front().lr_q, 1e-3f);
   EXPECT_EQ(lunar.replicas.front().lr_decay, 1e-4f);
   EXPECT_EQ(lunar.replicas.front().lr_xi, 3e-3f);  // the paper's
+  EXPECT_EQ(lunar.replicas.front().support_filter, 0.3f);
   lunar.validate();
 
   c = paper;

@@ -69,8 +69,7 @@ TEST(SupportFilter, GreedyAndSoftPoliciesKeepToTheAdmittedActions) {
         EXPECT_EQ(pi[b], 0.0f) << trial;
       } else {
         // Among admitted actions the ratio is softmax(Q / lambda)'s.
-        EXPECT_NEAR(std::log(pi[b] / pi[expected]), (q[b] - q[expected]) / lambda, 1e-3)
-            << trial;
+        EXPECT_NEAR(std::log(pi[b] / pi[expected]), (q[b] - q[expected]) / lambda, 1e-3) << trial;
       }
     }
     EXPECT_NEAR(sum, 1.0, 1e-5) << trial;
@@ -145,8 +144,8 @@ TEST(SupportFilter, TheFilteredPolicyTakesTheDataActions) {
   OffGladiusTrainer trainer(*backend, data, config);
   trainer.train(400);
   const Network& behavior = trainer.network("behavior");
-  const std::vector<float> params = download(backend.operator*(), behavior.params.data(),
-                                             behavior.total());
+  const std::vector<float> params =
+      download(backend.operator*(), behavior.params.data(), behavior.total());
   // On each state, the behaviour network's most likely action is the data's.
   std::vector<float> obs(16, 0.0f);
   for (int s = 0; s < 4; ++s) obs[s * 4 + s] = 1.0f;
