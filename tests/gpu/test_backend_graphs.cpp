@@ -7,6 +7,7 @@
 #include <functional>
 
 #include <memory>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -207,6 +208,44 @@ TEST_F(CudaBackendTest, IterateAverageAgreesWithCpuBackend) {
   EXPECT_TRUE(std::equal(acting.begin(), acting.begin() + stride, last.begin()));
   EXPECT_FALSE(
       std::equal(acting.begin() + stride, acting.begin() + 2 * stride, last.begin() + stride));
+}
+
+// The behaviour filter (docs/DESIGN.md section 12.6) inside the captured iteration: the behaviour
+// network trains as on the CPU backend, Q and xi are unchanged by it, and a filtered greedy
+// policy on the GPU acts as the CPU's does.
+TEST_F(CudaBackendTest, BehaviourFilterAgreesWithCpuBackend) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  const Dataset data = random_dataset(5000, 4, 3, rng);
+  OffGladiusConfig config = small_config();
+  config.replicas[1].support_filter = 0.5f;
+  auto cpu = make_cpu_backend();
+  OffGladiusTrainer on_gpu(*cuda_, data, config);
+  OffGladiusTrainer on_cpu(*cpu, data, config);
+  on_gpu.train(3);
+  on_gpu.train(5);
+  on_cpu.train(8);
+  auto params = [](const Trainer& t, Backend& backend, const char* name) {
+    const Network& n = t.network(name);
+    return download(backend, n.params.data(), n.total());
+  };
+  for (const char* name : {"behavior", "q", "xi"}) {
+    SCOPED_TRACE(name);
+    EXPECT_LE(relative_error(params(on_gpu, *cuda_, name), params(on_cpu, *cpu, name)), 1e-5);
+  }
+  OffGladiusConfig plain = config;
+  plain.replicas[1].support_filter = 0.0f;
+  OffGladiusTrainer unfiltered(*cuda_, data, plain);
+  unfiltered.train(8);
+  EXPECT_EQ(params(unfiltered, *cuda_, "q"), params(on_gpu, *cuda_, "q"));
+
+  const std::optional<ProbeDiagnostics> pg = on_gpu.probe(std::vector<float>(4 * 16, 0.5f), 16),
+                                        pc = on_cpu.probe(std::vector<float>(4 * 16, 0.5f), 16);
+  ASSERT_TRUE(pg && pc);
+  ASSERT_EQ(pg->behavior_loss.size(), config.replicas.size());
+  for (std::size_t r = 0; r < pc->behavior_loss.size(); ++r) {
+    EXPECT_NEAR(pg->behavior_loss[r], pc->behavior_loss[r], 1e-4 * pc->behavior_loss[r]);
+  }
 }
 
 TEST_F(CudaBackendTest, RepeatRefusesHostWorkInsideTheBodyAndRecovers) {
