@@ -398,7 +398,6 @@ class EpisodeReader {
         box_(box),
         obs_dim_(box.dim),
         num_actions_(num_actions),
-        file_bytes_(file_bytes),
         budget_(file_bytes) {}
 
   Episode read(hid_t file, const std::string& name) {
@@ -426,14 +425,11 @@ class EpisodeReader {
                  std::to_string(steps) + "; both hold one entry per step");
       }
     }
-    if (auto total =
-            AttributeReader(group.get(), file_, name, file_bytes_).integer("total_steps")) {
-      if (*total != static_cast<std::int64_t>(steps)) {
-        fail(
-            file_, name + " attribute total_steps",
-            "is " + std::to_string(*total) + " but actions has " + std::to_string(steps) + " rows");
-      }
-    }
+    // An episode's attributes (total_steps, seed) are not read: the arrays already say how many
+    // steps it has, and HDF5 1.10.8 finds an attribute by decoding every attribute message of
+    // the group's header, where a corrupt one makes it copy from past the header it read (a
+    // read far enough out of bounds to crash; fuzz/regressions/fuzz_minari_reader/
+    // attribute-message-past-header.hdf5).
 
     Episode ep;
     ep.observations = read_observations(obs);
@@ -721,7 +717,6 @@ class EpisodeReader {
   const data_detail::BoxSpace& box_;
   int obs_dim_;
   int num_actions_;
-  std::uintmax_t file_bytes_;
   StorageBudget budget_;
   BoundsTally bounds_;
 };

@@ -371,8 +371,9 @@ TEST(LoadMinariHostile, RefusesAttributesHoldingSeveralValues) {
     const std::int64_t values[2] = {3, 3};
     H5Awrite(attr, H5T_NATIVE_INT64, values);
   });
-  EXPECT_THAT(load_error(steps), AllOf(HasSubstr("episode_1 attribute total_steps"),
-                                       HasSubstr("holds 2 values, expected one integer")));
+  // An episode's attributes are never read (the arrays give its length; HDF5 1.10.8 reads out
+  // of bounds looking one up in a corrupt header), so a malformed one changes nothing.
+  EXPECT_EQ(load_minari(steps).size(), load_minari(dataset("baseline")).size());
 
   // Minari 0.4 keeps the spaces in root attributes: three strings where one is read would
   // overrun a one-string buffer.

@@ -165,6 +165,15 @@ void PrintTo(const BadCase& c, std::ostream* os) {
 
 class LoadMinariDefect : public ::testing::TestWithParam<BadCase> {};
 
+// An episode's total_steps attribute is not read: its arrays give its length, and looking an
+// attribute up in a corrupt group header makes HDF5 1.10.8 read out of bounds (the loader's
+// comment in host/data/minari_reader.cpp). A wrong one changes nothing.
+TEST(LoadMinari, AnEpisodesTotalStepsAttributeIsNotRead) {
+  const Dataset d = load_minari(kFixtures / "bad-total-steps-attr");
+  EXPECT_GT(d.size(), 0);
+  EXPECT_EQ(d.obs.size(), static_cast<std::size_t>(d.size()) * d.obs_dim);
+}
+
 TEST_P(LoadMinariDefect, FailsWithAMessageNamingFileEpisodeFieldAndRow) {
   const BadCase& c = GetParam();
   std::string message;
@@ -203,7 +212,6 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"bad-obs-rows",
                 {kMain, "episode_1/observations", "has 4 rows but actions has 4", "T + 1 = 5"}},
         BadCase{"bad-rewards-rows", {kMain, "episode_2/rewards", "has 1 rows but actions has 2"}},
-        BadCase{"bad-total-steps-attr", {kMain, "episode_1 attribute total_steps", "is 7"}},
         BadCase{"bad-no-episodes", {kMain, "holds no episodes"}},
         BadCase{"bad-zero-steps", {kMain, "hold no steps"}},
         BadCase{"bad-discrete-start", {kMeta, "action_space", "start=1", "start=0"}},
