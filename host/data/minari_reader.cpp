@@ -146,10 +146,10 @@ RawMetadata read_metadata_json(const fs::path& path) {
 class AttributeReader {
  public:
   // `heap` (with the file's base address and address size) is what variable-length strings
-  // are checked against before HDF5 reads them; without it such a string is refused.
+  // are checked against before HDF5 reads them.
   AttributeReader(hid_t object, std::string file, std::string where, std::uintmax_t file_bytes,
-                  const data_detail::GlobalHeapIndex* heap = nullptr, std::uint64_t base = 0,
-                  std::size_t address_bytes = 8)
+                  const data_detail::GlobalHeapIndex& heap, std::uint64_t base,
+                  std::size_t address_bytes)
       : object_(object),
         file_(std::move(file)),
         where_(std::move(where)),
@@ -241,13 +241,10 @@ class AttributeReader {
   // The string's stored reference must name a heap object of exactly its length: HDF5 sizes
   // its buffer by the one and copies the other.
   void check_heap_reference(hid_t attr, const char* name) const {
-    if (heap_ == nullptr) {
-      fail(file_, label(name), "is a variable-length string where gladius expects none");
-    }
     const auto reference = data_detail::read_vlen_reference(attr, address_bytes_);
     if (!reference) fail(file_, label(name), "cannot be read (its stored reference is unreadable)");
     const std::string problem =
-        heap_->check_reference(base_ + reference->collection, reference->index, reference->length);
+        heap_.check_reference(base_ + reference->collection, reference->index, reference->length);
     if (!problem.empty()) fail(file_, label(name), problem + "; the file is damaged");
   }
   std::string label(const char* name) const {
@@ -258,7 +255,7 @@ class AttributeReader {
   std::string file_;
   std::string where_;
   std::uintmax_t file_bytes_;
-  const data_detail::GlobalHeapIndex* heap_;
+  const data_detail::GlobalHeapIndex& heap_;
   std::uint64_t base_;
   std::size_t address_bytes_;
 };
@@ -276,7 +273,7 @@ RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::st
   }
   const data_detail::GlobalHeapIndex heap(path, file_bytes, length_bytes);
   if (!heap.problem().empty()) fail(file_label, "", heap.problem());
-  AttributeReader attrs(file, file_label, "", file_bytes, &heap, base, address_bytes);
+  AttributeReader attrs(file, file_label, "", file_bytes, heap, base, address_bytes);
   RawMetadata raw;
   raw.origin = file_label;
   auto obs = attrs.string("observation_space");
