@@ -585,8 +585,12 @@ void check_lifecycle_options(const TrainOptions& o) {
 
 // The settings of the run that --resume continues: run.json's, which its latest checkpoint must
 // hold too, on the dataset it trained on, not yet complete.
+// With extend_to (--resume DIR --iters N) the run goes on to iteration N instead of the recorded
+// count: how long a run trains is no part of how it trains (no schedule reads the total), so
+// the checkpoints are compared with run.json with their iteration counts aside.
 AlgoConfig resumed_config(const TrainOptions& o, const nlohmann::json& record,
-                          const RunStart& run_start, const Dataset& data) {
+                          const RunStart& run_start, const Dataset& data,
+                          std::optional<std::int64_t> extend_to) {
   const Checkpoint& checkpoint = *run_start.checkpoint;
   const std::string what = "--resume " + o.resume + ": ";
   AlgoConfig config;
@@ -599,8 +603,10 @@ AlgoConfig resumed_config(const TrainOptions& o, const nlohmann::json& record,
     throw std::runtime_error(what + (fs::path(o.resume) / "run.json").string() + ": " + e.what() +
                              "; the run cannot be resumed");
   }
-  const AlgoConfigJson recorded = algo_config_to_json(config);
-  const AlgoConfigJson saved = algo_config_to_json(checkpoint.config);
+  AlgoConfigJson recorded = algo_config_to_json(config);
+  AlgoConfigJson saved = algo_config_to_json(checkpoint.config);
+  recorded.config.erase("iterations");
+  saved.config.erase("iterations");
   if (checkpoint.algo() != algo_of(config) || saved.config != recorded.config ||
       saved.settings != recorded.settings) {
     throw std::runtime_error(what + "its latest checkpoint " + run_start.checkpoint_file.string() +
@@ -612,23 +618,39 @@ AlgoConfig resumed_config(const TrainOptions& o, const nlohmann::json& record,
     throw std::runtime_error(what + "the dataset " + o.dataset +
                              " is not the one the run trained on (its size or shape differs)");
   }
+  if (extend_to) {
+    if (*extend_to <= checkpoint.iteration()) {
+      throw std::invalid_argument(
+          what + "--iters " + std::to_string(*extend_to) + " is not beyond its latest checkpoint " +
+          run_start.checkpoint_file.string() + " (iteration " +
+          std::to_string(checkpoint.iteration()) + "); give a larger count");
+    }
+    common_config(config).iterations = *extend_to;
+    validate(config);
+    return config;
+  }
   const std::int64_t iterations = common_config(config).iterations;
   if (checkpoint.iteration() >= iterations) {
     throw std::runtime_error(what + "the run is complete (iteration " +
                              std::to_string(checkpoint.iteration()) + " of " +
-                             std::to_string(iterations) + "); nothing to continue");
+                             std::to_string(iterations) +
+                             "); nothing to continue (--iters N with --resume trains it on to "
+                             "iteration N)");
   }
   return config;
 }
 
 // --resume DIR takes every setting from DIR/run.json; a flag beside it would be silently
-// ignored or make the resumed run differ from the one it continues.
+// ignored or make the resumed run differ from the one it continues. --iters alone may come
+// with it: it says how far to go on, which changes nothing about the iterations themselves.
 void check_resume_alone(const CLI::App& cmd) {
   for (const CLI::Option* option : cmd.get_options()) {
     const std::string name = option->get_name();
-    if (option->count() > 0 && name != "--resume" && name != "--help") {
-      throw std::invalid_argument("--resume takes every setting from the run's run.json; " + name +
-                                  " cannot be given with it");
+    if (option->count() > 0 && name != "--resume" && name != "--help" && name != "--iters") {
+      throw std::invalid_argument(
+          "--resume takes every setting from the run's run.json (only "
+          "--iters may come with it); " +
+          name + " cannot be given with it");
     }
   }
 }
@@ -651,6 +673,7 @@ void run_train(const TrainOptions& given, const TrainHooks& hooks) {
     lock = prepare_out_dir(dir, false, true, log);
     RecordedRun recorded = read_run_record(dir);
     o = options_of_run(recorded.options, given.resume);
+    o.iterations = given.iterations;
     resumed_record = std::move(recorded.record);
     const std::vector<fs::path> checkpoints = list_checkpoints(dir);
     if (checkpoints.empty()) {
@@ -692,8 +715,9 @@ void run_train(const TrainOptions& given, const TrainHooks& hooks) {
   if (algo != Algo::kOptiDice && o.optidice_alpha) {
     throw std::invalid_argument("--optidice-alpha needs --algo optidice");
   }
-  const AlgoConfig config = resume ? resumed_config(o, resumed_record, run_start, data)
-                                   : build_config(o, algo, meta, log);
+  const AlgoConfig config = resume
+                                ? resumed_config(o, resumed_record, run_start, data, o.iterations)
+                                : build_config(o, algo, meta, log);
   const fs::path out = o.out;
   if (!resume) lock = prepare_out_dir(out, o.force, false, log);
   std::unique_ptr<Backend> backend = make_backend(o.backend);
@@ -716,6 +740,18 @@ void run_train(const TrainOptions& given, const TrainHooks& hooks) {
     const MetricsResumePoint point = truncate_metrics_after(
         metrics, o.metrics_format == "jsonl", MetricsLog::csv_header(data.num_actions), from);
     run_start.elapsed_s = point.elapsed_s;
+    if (o.iterations) {
+      // run.json now says how far the run goes, so a later --resume continues to the same end;
+      // "extended" keeps the counts it had before.
+      nlohmann::json record = resumed_record;
+      record["extended"].push_back({{"from_iterations", record.at("config").at("iterations")},
+                                    {"to_iterations", iterations},
+                                    {"at_iteration", from},
+                                    {"command_line", invocation_arguments()},
+                                    {"started_at", invocation_started_at()}});
+      record["config"] = algo_config_to_json(config).config;
+      write_file_atomically(out / "run.json", record.dump(2) + "\n");
+    }
     log << "resuming " << out.string() << " from iteration " << from << " of " << iterations << " ("
         << point.rows_dropped << " metrics row" << (point.rows_dropped == 1 ? "" : "s")
         << " after the checkpoint dropped)\n";
@@ -780,7 +816,8 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
                  "Run folder for metrics and checkpoints (required unless --resume)");
   cmd.add_option("--resume", o.resume,
                  "Continue the run in this folder from its latest checkpoint, with the settings "
-                 "of its run.json (no other option)");
+                 "of its run.json (no other option but --iters N, which trains it on to "
+                 "iteration N)");
   add_number_option(&cmd, "--checkpoint-every", o.checkpoint_every,
                     "Iterations between checkpoints (default: a tenth of the run, in whole log "
                     "intervals)");

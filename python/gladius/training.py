@@ -191,7 +191,13 @@ def train(
     return Run(out, metrics)
 
 
-def resume(folder, *, callback=None, verbose=True):
-    """Continues the run in `folder` from its latest checkpoint (`gladius train --resume`)."""
-    metrics = _gladius.train(["--resume", os.fspath(folder)], callback, verbose)
+def resume(folder, *, iterations=None, callback=None, verbose=True):
+    """Continues the run in `folder` from its latest checkpoint (`gladius train --resume`).
+
+    With `iterations`, the run (finished or not) trains on to that iteration
+    (`--resume DIR --iters N`)."""
+    args = ["--resume", os.fspath(folder)]
+    if iterations is not None:
+        args += ["--iters", str(int(iterations))]
+    metrics = _gladius.train(args, callback, verbose)
     return Run(folder, metrics)

@@ -232,6 +232,24 @@ def test_resume_continues_a_stopped_run(cartpole, tmp_path):
         assert json.load(f)["config"] == whole.record["config"]
 
 
+def test_resume_with_iterations_trains_a_finished_run_on(cartpole, tmp_path):
+    """gladius.resume(folder, iterations=N) takes a finished run on to iteration N, ending
+    where a run started with N iterations ends, byte for byte."""
+    settings = dict(backend="cpu", seeds=2, verbose=False, **dict(TINY, log_every=10))
+    whole = gladius.train(cartpole.path, out=tmp_path / "whole", iters=60, **settings)
+    gladius.train(cartpole.path, out=tmp_path / "short", iters=40, **settings)
+    extended = gladius.resume(tmp_path / "short", iterations=60, verbose=False)
+    np.testing.assert_array_equal(extended.metrics["iteration"], [50, 60])
+    np.testing.assert_array_equal(extended.metrics["mean_q"], whole.metrics["mean_q"][4:])
+    assert (tmp_path / "short" / "checkpoint-60.gckpt").read_bytes() == (
+        tmp_path / "whole" / "checkpoint-60.gckpt"
+    ).read_bytes()
+    with open(tmp_path / "short" / "run.json") as f:
+        record = json.load(f)
+    assert record["config"]["iterations"] == 60
+    assert record["extended"][0]["from_iterations"] == 40
+
+
 @pytest.mark.skipif(not gladius.cuda_available(),
                     reason="this build has no CUDA backend or no usable GPU is present")
 def test_the_cuda_backend_trains_as_the_cpu_backend(cartpole, tmp_path):

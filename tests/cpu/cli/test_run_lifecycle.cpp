@@ -607,6 +607,42 @@ TEST_F(RunLifecycle, ResumeOfJsonlMetricsWithEvaluationEqualsTheUninterruptedRun
   EXPECT_THAT(read_text(cut / "metrics.jsonl"), HasSubstr("\"eval_return\":"));
 }
 
+// --resume DIR --iters N trains a finished run on to iteration N: the same checkpoint and
+// metrics as a run started with --iters N, and run.json says the new end (so a second stop and
+// resume before the extension's first checkpoint goes on to it too).
+TEST_F(RunLifecycle, AFinishedRunTrainsOnToALargerIterationCount) {
+  auto args = [&](const fs::path& out, const char* iters) {
+    return small_train(out) + "--seeds 2 --log-every 10 --checkpoint-every 20 --iters " + iters;
+  };
+  const fs::path whole = dir() / "whole", out = dir() / "out";
+  ASSERT_EQ(run(args(whole, "100")).exit_code, 0);
+  ASSERT_EQ(run(args(out, "40")).exit_code, 0);
+  CliResult r = run("train --resume " + quoted(out) + " --iters 60");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("resuming " + out.string() + " from iteration 40 of 60"));
+  EXPECT_THAT(read_text(out / "run.json"), HasSubstr("\"to_iterations\": 60"));
+  // Stopped again as if killed before the extension's first checkpoint: run.json holds the new
+  // end, the latest checkpoint the old one, and the run still goes on.
+  ASSERT_EQ(run("train --resume " + quoted(out) + " --iters 100").exit_code, 0);
+  fs::remove(out / "checkpoint-100.gckpt");
+  fs::remove(out / "checkpoint-80.gckpt");
+  r = run("train --resume " + quoted(out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("from iteration 60 of 100"));
+  EXPECT_EQ(read_text(out / "checkpoint-100.gckpt"), read_text(whole / "checkpoint-100.gckpt"))
+      << "the final checkpoints differ";
+  EXPECT_EQ(metrics_without_timing(out / "metrics.csv"),
+            metrics_without_timing(whole / "metrics.csv"));
+  // Not beyond the latest checkpoint; and the other flags stay refused beside it.
+  r = run("train --resume " + quoted(out) + " --iters 100");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.err_lines(), 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("--iters 100 is not beyond its latest checkpoint"));
+  r = run("train --resume " + quoted(out) + " --iters 200 --batch 32");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("--batch cannot be given with it"));
+}
+
 TEST_F(RunLifecycle, ResumeRefusals) {
   // No run there.
   CliResult r = run("train --resume " + quoted(dir() / "nothing"));
