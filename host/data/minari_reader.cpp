@@ -24,6 +24,7 @@
 #include "host/core/input_file.hpp"
 #include "host/data/hdf5_global_heap.hpp"
 #include "host/data/hdf5_handle.hpp"
+#include "host/data/hdf5_object_header_check.hpp"
 #include "host/data/hdf5_storage.hpp"
 #include "host/data/hdf5_types.hpp"
 #include "host/data/hdf5_vlen_reference.hpp"
@@ -271,6 +272,17 @@ RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::st
       H5Pget_userblock(create.get(), &base) < 0 || address_bytes < 2 || address_bytes > 8) {
     fail(file_label, "", "its superblock cannot be read (is the file damaged?)");
   }
+  // Looking an attribute up decodes the root group's attribute messages, which HDF5 1.10.8
+  // trusts as far as reading past them (as in an episode group; see EpisodeReader::read): the
+  // header and whatever holds its attributes are checked from the file's bytes first.
+  const data_detail::Hdf5Addressing addressing{file_bytes, base, address_bytes, length_bytes};
+  std::uint64_t root_header = 0;
+  std::string problem = data_detail::find_root_object_header(path, addressing, root_header);
+  if (problem.empty()) {
+    problem = data_detail::check_attribute_storage(path, addressing, root_header,
+                                                   "the root group's object header");
+  }
+  if (!problem.empty()) fail(file_label, "", problem);
   const data_detail::GlobalHeapIndex heap(path, file_bytes, length_bytes);
   if (!heap.problem().empty()) fail(file_label, "", heap.problem());
   AttributeReader attrs(file, file_label, "", file_bytes, heap, base, address_bytes);

@@ -2,6 +2,7 @@ set(gladius_data_sources
   data/dataset.cpp
   data/hdf5_exit.cpp
   data/hdf5_global_heap.cpp
+  data/hdf5_object_header_check.cpp
   data/hdf5_types.cpp
   data/hdf5_vlen_reference.cpp
   data/hdf5_storage.cpp

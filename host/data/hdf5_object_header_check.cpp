@@ -1,0 +1,930 @@
+#include "host/data/hdf5_object_header_check.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <set>
+#include <string_view>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+namespace gladius::data_detail {
+namespace {
+
+// Layouts of the HDF5 file format (superblock versions 0 to 3, object header versions 1 and 2,
+// fractal heap and v2 B-tree version 0), as HDF5 1.10 reads them. All fields little-endian.
+constexpr std::string_view kSuperblockSignature = "\x89HDF\r\n\x1a\n";
+constexpr unsigned kAttributeMessage = 0x0C;
+constexpr unsigned kContinuationMessage = 0x10;
+constexpr unsigned kAttributeInfoMessage = 0x15;
+constexpr unsigned kMessageShared = 0x02;     // a message flag: the data is a reference elsewhere
+constexpr unsigned kHugeObjectIndex = 1;      // v2 B-tree types: a fractal heap's huge objects,
+constexpr unsigned kDenseNameIndex = 8;       // and the attribute names of a dense store
+constexpr std::size_t kNameRecordBytes = 17;  // heap ID 8, flags 1, creation order 4, hash 4
+constexpr std::size_t kHeapIdBytes = 8;
+constexpr std::size_t kMaxRank = 32;  // H5S_MAX_RANK
+
+// Bounds on structures that could otherwise be followed forever: far above what any writer
+// produces (a root group's header holds a few chunks; datatypes nest a few levels).
+constexpr std::size_t kMaxHeaderChunks = 1024;
+constexpr int kMaxTypeNesting = 32;
+constexpr unsigned kMaxBtreeDepth = 16;
+constexpr std::size_t kMaxBtreeNodes = std::size_t{1} << 16;
+constexpr std::uint64_t kMaxDirectBlockBytes = std::uint64_t{1} << 31;
+
+using Bytes = std::vector<unsigned char>;
+
+// Why a structure cannot be handed to HDF5: damage, or a form gladius does not parse.
+struct Refusal {
+  bool damaged;
+  std::string what;
+};
+[[noreturn]] void damaged(std::string what) {
+  throw Refusal{true, std::move(what)};
+}
+[[noreturn]] void unsupported(std::string what) {
+  throw Refusal{false, std::move(what)};
+}
+// A version HDF5 1.10 does not know: damage, or a format newer than it reads.
+[[noreturn]] void unknown_version(const std::string& what, std::uint64_t version,
+                                  const char* known) {
+  unsupported("has " + what + " of version " + std::to_string(version) +
+              ", which HDF5 1.10 does not read (it reads " + known +
+              "; the file is damaged or was written by a newer HDF5)");
+}
+
+std::string str(std::uint64_t v) {
+  return std::to_string(v);
+}
+
+std::uint64_t little_endian(const unsigned char* p, std::size_t bytes) {
+  std::uint64_t v = 0;
+  for (std::size_t i = bytes; i-- > 0;) v = (v << 8) | p[i];
+  return v;
+}
+
+std::uint64_t checked_add(std::uint64_t a, std::uint64_t b, const std::string& what) {
+  std::uint64_t out = 0;
+  if (__builtin_add_overflow(a, b, &out)) damaged(what + " lies beyond any file's addresses");
+  return out;
+}
+
+std::uint64_t checked_mul(std::uint64_t a, std::uint64_t b, const std::string& what) {
+  std::uint64_t out = 0;
+  if (__builtin_mul_overflow(a, b, &out)) damaged(what + " is larger than any file");
+  return out;
+}
+
+bool power_of_two(std::uint64_t v) {
+  return v != 0 && (v & (v - 1)) == 0;
+}
+
+unsigned log2_floor(std::uint64_t v) {
+  return v == 0 ? 0 : 63u - unsigned(__builtin_clzll(v));
+}
+
+// Bytes HDF5 takes to store values up to `max` (H5VM_limit_enc_size).
+std::size_t bytes_to_encode(std::uint64_t max) {
+  return log2_floor(max) / 8 + 1;
+}
+
+// Little-endian fields read in order from `size` bytes, each checked to lie within them.
+class Fields {
+ public:
+  Fields(const unsigned char* data, std::size_t size, std::string what)
+      : data_(data), size_(size), what_(std::move(what)) {}
+
+  std::uint64_t take(std::size_t bytes) {
+    need(bytes);
+    const std::uint64_t v = little_endian(data_ + used_, bytes);
+    used_ += bytes;
+    return v;
+  }
+  void skip(std::uint64_t bytes) {
+    need(bytes);
+    used_ += static_cast<std::size_t>(bytes);
+  }
+  // The length of the NUL-terminated name that starts here; the NUL must lie within the bytes.
+  std::size_t name_length(const char* of) {
+    const void* nul = std::memchr(data_ + used_, 0, size_ - used_);
+    if (nul == nullptr) damaged(what_ + ": " + of + " is not NUL-terminated within its bytes");
+    return static_cast<std::size_t>(static_cast<const unsigned char*>(nul) - (data_ + used_));
+  }
+  std::size_t used() const { return used_; }
+  const std::string& what() const { return what_; }
+
+ private:
+  void need(std::uint64_t bytes) const {
+    if (bytes > size_ - used_) {
+      damaged(what_ + " needs more than its " + str(size_) + " bytes (it is cut short)");
+    }
+  }
+  const unsigned char* data_;
+  std::size_t size_;
+  std::size_t used_ = 0;
+  std::string what_;
+};
+
+// The file, read in ranges that must lie within it.
+class FileBytes {
+ public:
+  FileBytes(const std::filesystem::path& file, const Hdf5Addressing& at)
+      : at_(at), in_(file, std::ios::binary) {
+    if (!in_) unsupported("cannot be read");
+  }
+
+  const Hdf5Addressing& addressing() const { return at_; }
+
+  bool undefined(std::uint64_t address) const {
+    const std::size_t bits = 8 * at_.address_bytes;
+    return address == (bits >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << bits) - 1);
+  }
+
+  // The file offset of `address`, which must be defined.
+  std::uint64_t offset_of(std::uint64_t address, const std::string& what) const {
+    if (undefined(address)) damaged(what + " has no address (it is recorded as undefined)");
+    return checked_add(at_.base, address, what);
+  }
+
+  // The `size` bytes at file offset `offset`, all of which must lie in the file.
+  Bytes read(std::uint64_t offset, std::uint64_t size, const std::string& what) {
+    if (offset > at_.file_bytes || size > at_.file_bytes - offset) {
+      damaged(what + " (" + str(size) + " bytes at byte " + str(offset) +
+              ") runs past the file's end (" + str(at_.file_bytes) + " bytes)");
+    }
+    Bytes out(static_cast<std::size_t>(size));
+    in_.clear();
+    in_.seekg(static_cast<std::streamoff>(offset));
+    if (!in_.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(size))) {
+      damaged(what + " (at byte " + str(offset) + ") cannot be read");
+    }
+    return out;
+  }
+
+ private:
+  Hdf5Addressing at_;
+  std::ifstream in_;
+};
+
+std::size_t pad8(std::size_t v) {
+  return (v + 7) & ~std::size_t{7};
+}
+
+// A datatype description, parsed as HDF5's decoder walks it; returns the type's size, the
+// bytes of one value. Each size is checked to agree with what HDF5 later computes from the
+// parts (an enum's base, an array's elements, a variable-length value's stored reference), so
+// that buffers sized by the one are never filled by the other.
+std::uint64_t parse_datatype(Fields& f, const Hdf5Addressing& at, int depth) {
+  if (depth > kMaxTypeNesting) {
+    damaged(f.what() + " nests datatypes more than " + str(kMaxTypeNesting) + " deep");
+  }
+  const std::uint64_t word = f.take(4);
+  const auto type_class = static_cast<unsigned>(word & 0x0f);
+  const auto version = static_cast<unsigned>((word >> 4) & 0x0f);
+  const std::uint64_t bits = word >> 8;
+  if (version < 1 || version > 3) {
+    unknown_version(f.what(), version, "1 to 3");
+  }
+  const std::uint64_t size = f.take(4);
+  if (size == 0) damaged(f.what() + " is a type of 0 bytes");
+  switch (type_class) {
+    case 0:  // fixed-point: bit offset, precision
+    case 4:  // bitfield: the same
+      f.skip(4);
+      break;
+    case 1:  // floating point: bit offset, precision, exponent and mantissa fields, bias
+      f.skip(12);
+      break;
+    case 2:  // time: precision
+      f.skip(2);
+      break;
+    case 3:  // string
+    case 7:  // reference
+      break;
+    case 5:  // opaque: a tag whose padded length the class bits give
+      f.skip(bits & 0xff);
+      break;
+    case 6: {  // compound
+      const std::uint64_t members = bits & 0xffff;
+      if (members == 0) damaged(f.what() + " holds a compound without members");
+      for (std::uint64_t m = 0; m < members; ++m) {
+        const std::size_t name = f.name_length("a compound member's name");
+        f.skip(version >= 3 ? name + 1 : (name + 8) / 8 * 8);
+        const std::uint64_t offset = f.take(version >= 3 ? bytes_to_encode(size) : 4);
+        std::uint64_t elements = 1;
+        if (version == 1) {  // the member's own array dimensions, before array types existed
+          const std::uint64_t rank = f.take(1);
+          if (rank > 4) {
+            damaged(f.what() + " holds a compound member of " + str(rank) +
+                    " dimensions (at most 4)");
+          }
+          f.skip(3 + 4 + 4);
+          for (int d = 0; d < 4; ++d) {
+            const std::uint64_t dim = f.take(4);
+            if (static_cast<std::uint64_t>(d) < rank) {
+              elements = checked_mul(elements, dim, f.what() + "'s compound member");
+            }
+          }
+        }
+        const std::uint64_t member_bytes =
+            checked_mul(parse_datatype(f, at, depth + 1), elements, f.what() + "'s member");
+        if (offset > size || member_bytes > size - offset) {
+          damaged(f.what() + " holds a compound member at offset " + str(offset) + " of " +
+                  str(member_bytes) + " bytes, past the compound's " + str(size));
+        }
+      }
+      break;
+    }
+    case 8: {  // enumeration: a base type, then the names, then the values
+      const std::uint64_t members = bits & 0xffff;
+      const std::uint64_t base = parse_datatype(f, at, depth + 1);
+      if (base != size) {
+        damaged(f.what() + " holds a " + str(size) + "-byte enum over a " + str(base) +
+                "-byte base (the sizes must agree)");
+      }
+      for (std::uint64_t m = 0; m < members; ++m) {
+        const std::size_t name = f.name_length("an enum member's name");
+        f.skip(version >= 3 ? name + 1 : (name + 8) / 8 * 8);
+      }
+      f.skip(checked_mul(members, base, f.what() + "'s enum values"));
+      break;
+    }
+    case 9: {  // variable length: a base type; each value is stored as a global heap reference
+      parse_datatype(f, at, depth + 1);
+      const std::uint64_t stored = 4 + at.address_bytes + 4;
+      if (size != stored) {
+        damaged(f.what() + " holds a variable-length type of " + str(size) +
+                " bytes; its stored form takes " + str(stored));
+      }
+      break;
+    }
+    case 10: {  // array
+      if (version < 2) damaged(f.what() + " holds an array type of version 1");
+      const std::uint64_t rank = f.take(1);
+      if (rank > kMaxRank) {
+        damaged(f.what() + " holds an array of " + str(rank) + " dimensions (at most 32)");
+      }
+      if (version < 3) f.skip(3);
+      std::uint64_t elements = 1;
+      for (std::uint64_t d = 0; d < rank; ++d) {
+        elements = checked_mul(elements, f.take(4), f.what() + "'s array");
+      }
+      if (version < 3) f.skip(4 * rank);  // dimension permutation
+      const std::uint64_t base = parse_datatype(f, at, depth + 1);
+      if (checked_mul(elements, base, f.what() + "'s array") != size) {
+        damaged(f.what() + " holds a " + str(size) + "-byte array of " + str(elements) +
+                " elements of " + str(base) + " bytes");
+      }
+      break;
+    }
+    default:
+      damaged(f.what() + " holds a type of unknown class " + str(type_class));
+  }
+  return size;
+}
+
+// A dataspace description; returns how many values it holds.
+std::uint64_t parse_dataspace(Fields& f, const Hdf5Addressing& at) {
+  const std::uint64_t version = f.take(1);
+  if (version < 1 || version > 2) {
+    unknown_version(f.what(), version, "1 and 2");
+  }
+  const std::uint64_t rank = f.take(1);
+  if (rank > kMaxRank) {
+    damaged(f.what() + " is of " + str(rank) + " dimensions (at most 32)");
+  }
+  const std::uint64_t flags = f.take(1);
+  bool null = false;
+  if (version == 2) {
+    const std::uint64_t kind = f.take(1);  // scalar, simple or null
+    if (kind > 2) damaged(f.what() + " is of unknown kind " + str(kind));
+    null = kind == 2;
+  } else {
+    f.skip(5);
+  }
+  std::uint64_t elements = 1;
+  for (std::uint64_t d = 0; d < rank; ++d) {
+    elements = checked_mul(elements, f.take(at.length_bytes), f.what() + "'s dataspace");
+  }
+  if (flags & 1) f.skip(rank * at.length_bytes);      // maximum dimensions
+  if (version == 1 && (flags & 2)) f.skip(rank * 4);  // permutation indices
+  return null ? 0 : elements;
+}
+
+// One attribute message (as in an object header or a dense store's heap object): its name,
+// datatype and dataspace must fit the sizes it states, and those and its values must fit
+// within the message.
+void check_attribute_message(const unsigned char* data, std::size_t size, const Hdf5Addressing& at,
+                             const std::string& what) {
+  Fields f(data, size, what);
+  const std::uint64_t version = f.take(1);
+  if (version < 1 || version > 3) {
+    unknown_version(what, version, "1 to 3");
+  }
+  const std::uint64_t flags = f.take(1);  // reserved in version 1
+  if (version >= 2 && flags > 3) damaged(what + " has unknown flags " + str(flags));
+  if (version >= 2 && flags != 0) {
+    unsupported(std::string("keeps the ") + (flags & 1 ? "datatype" : "dataspace") + " of " + what +
+                " in another object (shared), which gladius does not read");
+  }
+  const std::size_t name_bytes = static_cast<std::size_t>(f.take(2));
+  const std::size_t type_bytes = static_cast<std::size_t>(f.take(2));
+  const std::size_t space_bytes = static_cast<std::size_t>(f.take(2));
+  if (version == 3) f.skip(1);  // the name's character set
+  // Version 1 pads each part to 8 bytes.
+  auto span = [&](std::size_t v) { return version == 1 ? pad8(v) : v; };
+  const std::size_t name_at = f.used();
+  const std::size_t type_at = name_at + span(name_bytes);
+  const std::size_t space_at = type_at + span(type_bytes);
+  const std::size_t values_at = space_at + span(space_bytes);
+  if (values_at > size) {
+    damaged(what + " claims a " + str(name_bytes) + "-byte name, a " + str(type_bytes) +
+            "-byte datatype and a " + str(space_bytes) + "-byte dataspace (" + str(values_at) +
+            " bytes with its header" + (version == 1 ? " and padding" : "") + ") but holds " +
+            str(size));
+  }
+  if (name_bytes == 0 || data[name_at + name_bytes - 1] != 0 ||
+      std::memchr(data + name_at, 0, name_bytes - 1) != nullptr) {
+    damaged(what + "'s name is not NUL-terminated at the end of its declared " + str(name_bytes) +
+            " bytes");
+  }
+  const std::string named = what + " (\"" +
+                            std::string(reinterpret_cast<const char*>(data + name_at),
+                                        name_bytes == 0 ? 0 : name_bytes - 1) +
+                            "\")";
+  Fields type(data + type_at, type_bytes, named + "'s datatype");
+  const std::uint64_t value_bytes = parse_datatype(type, at, 0);
+  Fields space(data + space_at, space_bytes, named + "'s dataspace");
+  const std::uint64_t values = parse_dataspace(space, at);
+  const std::uint64_t all = checked_mul(values, value_bytes, named + "'s value");
+  if (all > size - values_at) {
+    damaged(named + " holds " + str(values) + " value(s) of " + str(value_bytes) + " bytes (" +
+            str(all) + ") but has only " + str(size - values_at) +
+            " bytes left after its name, datatype and dataspace");
+  }
+}
+
+// Calls `visit` on every record of the v2 B-tree `what` at `address`, of `type` and
+// `record_bytes`-byte records, after checking each node holds no more records than fit in it:
+// HDF5 sizes its buffers by that and fills them by the count the node's parent states.
+template <class Visit>
+void walk_btree(FileBytes& file, std::uint64_t address, const std::string& what, unsigned type,
+                std::size_t record_bytes, Visit&& visit) {
+  const Hdf5Addressing& at = file.addressing();
+  const std::size_t a = at.address_bytes, l = at.length_bytes;
+  const std::uint64_t at_byte = file.offset_of(address, what);
+  const Bytes header = file.read(at_byte, 4 + 1 + 1 + 4 + 2 + 2 + 1 + 1 + a + 2 + l + 4, what);
+  if (std::memcmp(header.data(), "BTHD", 4) != 0 || header[4] != 0) {
+    damaged(what + " (at byte " + str(at_byte) + ") lacks the \"BTHD\" signature of version 0");
+  }
+  Fields f(header.data() + 5, header.size() - 5, what);
+  const std::uint64_t stored_type = f.take(1);
+  const std::uint64_t node_bytes = f.take(4);
+  const std::uint64_t stored_record_bytes = f.take(2);
+  const std::uint64_t depth = f.take(2);
+  f.skip(2);  // split and merge percentages
+  const std::uint64_t root = f.take(a);
+  const std::uint64_t root_records = f.take(2);
+  if (stored_type != type || stored_record_bytes != record_bytes) {
+    damaged(what + " is a B-tree of type " + str(stored_type) + " with " +
+            str(stored_record_bytes) + "-byte records, not type " + str(type) + " with " +
+            str(record_bytes));
+  }
+  constexpr std::uint64_t kNodePrefix = 4 + 1 + 1 + 4;  // signature, version, type, checksum
+  if (node_bytes < kNodePrefix + record_bytes || depth > kMaxBtreeDepth) {
+    damaged(what + " has " + str(node_bytes) + "-byte nodes and depth " + str(depth));
+  }
+  // Records per node and the widths of child pointers at each depth, as HDF5 computes them
+  // (H5B2__hdr_init).
+  std::vector<std::uint64_t> max_records(depth + 1), all_records(depth + 1);
+  std::vector<std::size_t> pointer_bytes(depth + 1, 0), all_bytes(depth + 1, 0);
+  max_records[0] = (node_bytes - kNodePrefix) / record_bytes;
+  all_records[0] = max_records[0];
+  const std::size_t count_bytes = bytes_to_encode(max_records[0]);
+  for (std::uint64_t d = 1; d <= depth; ++d) {
+    pointer_bytes[d] = a + count_bytes + (d > 1 ? all_bytes[d - 1] : 0);
+    const std::uint64_t overhead = kNodePrefix + pointer_bytes[d];
+    max_records[d] =
+        node_bytes > overhead ? (node_bytes - overhead) / (record_bytes + pointer_bytes[d]) : 0;
+    if (max_records[d] == 0) damaged(what + "'s nodes of depth " + str(d) + " hold no records");
+    all_records[d] = checked_add(checked_mul(max_records[d] + 1, all_records[d - 1], what),
+                                 max_records[d], what);
+    all_bytes[d] = bytes_to_encode(all_records[d]);
+  }
+  if (file.undefined(root)) {
+    if (root_records != 0) damaged(what + " has " + str(root_records) + " records and no root");
+    return;
+  }
+  struct Node {
+    std::uint64_t address, depth, records;
+  };
+  std::vector<Node> pending{{root, depth, root_records}};
+  std::set<std::uint64_t> visited;
+  std::size_t record_number = 0;
+  while (!pending.empty()) {
+    const Node node = pending.back();
+    pending.pop_back();
+    const std::string name = what + "'s node";
+    const std::uint64_t node_at = file.offset_of(node.address, name);
+    if (!visited.insert(node_at).second) {
+      damaged(what + " leads to the node at byte " + str(node_at) + " twice (a cycle)");
+    }
+    if (visited.size() > kMaxBtreeNodes) {
+      damaged(what + " has more than " + str(kMaxBtreeNodes) + " nodes");
+    }
+    if (node.records > max_records[node.depth]) {
+      damaged(name + " at byte " + str(node_at) + " claims " + str(node.records) +
+              " records; at most " + str(max_records[node.depth]) + " fit its " + str(node_bytes) +
+              " bytes");
+    }
+    const Bytes bytes = file.read(node_at, node_bytes, name);
+    const char* signature = node.depth == 0 ? "BTLF" : "BTIN";
+    if (std::memcmp(bytes.data(), signature, 4) != 0 || bytes[4] != 0 || bytes[5] != type) {
+      damaged(name + " at byte " + str(node_at) + " lacks the \"" + signature +
+              "\" signature of version 0 and type " + str(type));
+    }
+    Fields n(bytes.data() + 6, bytes.size() - 6, name + " at byte " + str(node_at));
+    for (std::uint64_t r = 0; r < node.records; ++r) {
+      const std::size_t record_at = 6 + n.used();
+      n.skip(record_bytes);
+      visit(bytes.data() + record_at, record_number++);
+    }
+    if (node.depth == 0) continue;
+    for (std::uint64_t c = 0; c <= node.records; ++c) {
+      const std::uint64_t child = n.take(a);
+      const std::uint64_t child_records = n.take(count_bytes);
+      if (node.depth > 1) n.skip(all_bytes[node.depth - 1]);
+      pending.push_back({child, node.depth - 1, child_records});
+    }
+  }
+}
+
+// The fractal heap of a dense attribute store, far enough to find each object's bytes.
+class FractalHeap {
+ public:
+  FractalHeap(FileBytes& file, std::uint64_t address)
+      : file_(file), what_("its dense attribute heap") {
+    const Hdf5Addressing& at = file.addressing();
+    const std::size_t a = at.address_bytes, l = at.length_bytes;
+    offset_ = file.offset_of(address, what_);
+    const std::size_t header_bytes = 4 + 1 + 2 + 2 + 1 + 4 + l + a + l + a + 8 * l + 2 + l + l + 2 +
+                                     2 + a + 2 + 4;  // without I/O filter information
+    const Bytes header = file.read(offset_, header_bytes, what_ + "'s header");
+    if (std::memcmp(header.data(), "FRHP", 4) != 0 || header[4] != 0) {
+      damaged(what_ + " (at byte " + str(offset_) + ") lacks the \"FRHP\" signature of version 0");
+    }
+    Fields f(header.data() + 5, header.size() - 5, what_ + "'s header");
+    const std::uint64_t id_bytes = f.take(2);
+    const std::uint64_t filter_bytes = f.take(2);
+    const std::uint64_t flags = f.take(1);
+    max_object_ = f.take(4);
+    f.skip(l);  // the next huge object's ID
+    huge_index_ = f.take(a);
+    f.skip(l + a);  // free space, free-space manager
+    managed_size_ = f.take(l);
+    f.skip(7 * l);  // allocated space, iterator, object counts and sizes
+    width_ = f.take(2);
+    start_block_ = f.take(l);
+    max_direct_ = f.take(l);
+    max_index_ = f.take(2);
+    f.skip(2);  // starting rows of the root indirect block
+    root_ = f.take(a);
+    root_rows_ = f.take(2);
+    checksummed_ = (flags & 2) != 0;
+    if (filter_bytes != 0) {
+      unsupported(
+          "keeps its attributes in a filtered (compressed) heap, which gladius does not read");
+    }
+    if (!power_of_two(width_) || width_ > 65536 || !power_of_two(start_block_) ||
+        !power_of_two(max_direct_) || max_direct_ < start_block_ ||
+        max_direct_ > kMaxDirectBlockBytes || max_index_ == 0 || max_index_ > 64) {
+      damaged(what_ + " has an impossible block table (width " + str(width_) + ", blocks " +
+              str(start_block_) + " to " + str(max_direct_) + " bytes, " + str(max_index_) +
+              "-bit offsets)");
+    }
+    start_bits_ = log2_floor(start_block_);
+    first_row_bits_ = start_bits_ + log2_floor(width_);
+    if (first_row_bits_ > max_index_) {
+      damaged(what_ + "'s first row of blocks (" + str(first_row_bits_) +
+              " bits) exceeds its offsets (" + str(max_index_) + " bits)");
+    }
+    max_root_rows_ = max_index_ - first_row_bits_ + 1;
+    max_direct_rows_ = log2_floor(max_direct_) - start_bits_ + 2;
+    if (root_rows_ > max_root_rows_) {
+      damaged(what_ + "'s root block claims " + str(root_rows_) + " rows; at most " +
+              str(max_root_rows_) + " fit its offsets");
+    }
+    offset_bytes_ = (max_index_ + 7) / 8;
+    length_bytes_ =
+        std::min<std::size_t>((log2_floor(max_direct_) + 7) / 8, bytes_to_encode(max_object_));
+    // Huge objects' addresses and lengths are in their IDs when both fit, else in an index.
+    huge_direct_ = at.address_bytes + at.length_bytes <= kHeapIdBytes - 1;
+    huge_id_bytes_ = huge_direct_ ? 0 : kHeapIdBytes - 1;
+    if (id_bytes != kHeapIdBytes || 1 + offset_bytes_ + length_bytes_ > kHeapIdBytes) {
+      damaged(what_ + " has " + str(id_bytes) + "-byte object IDs needing " +
+              str(1 + offset_bytes_ + length_bytes_) + " bytes; its index stores 8");
+    }
+    // HDF5's row table: rows 0 and 1 hold blocks of the starting size, each later row blocks
+    // twice as large as the row before.
+    for (std::uint64_t row = 0; row < max_root_rows_; ++row) {
+      row_size_[row] = row == 0 ? start_block_ : start_block_ << (row - 1);
+      row_offset_[row] = row == 0 ? 0 : (start_block_ * width_) << (row - 1);
+    }
+  }
+
+  // Where in the file the bytes of the object `id` lie: its offset and its length.
+  std::pair<std::uint64_t, std::uint64_t> locate(const unsigned char* id, const std::string& what) {
+    const unsigned kind = (id[0] >> 4) & 3;
+    if ((id[0] >> 6) != 0 || kind == 3) {
+      damaged(what + " has a heap ID of unknown form (" + str(id[0]) + ")");
+    }
+    if (kind == 1) return huge_object(id, what);
+    if (kind == 2) damaged(what + " is a tiny heap object, too small for an attribute");
+    const std::uint64_t offset = little_endian(id + 1, offset_bytes_);
+    const std::uint64_t length = little_endian(id + 1 + offset_bytes_, length_bytes_);
+    if (offset == 0 || offset > managed_size_ || length == 0 || length > max_direct_ ||
+        length > max_object_) {
+      damaged(what + " lies at heap offset " + str(offset) + " with " + str(length) +
+              " bytes, outside the heap's " + str(managed_size_) + " bytes of objects");
+    }
+    std::uint64_t block_address = root_;
+    std::uint64_t block_size = start_block_;
+    std::uint64_t block_offset = 0;  // of the block, in the heap's offsets
+    if (root_rows_ > 0) {
+      std::uint64_t rows = root_rows_;
+      for (int level = 0;; ++level) {
+        const std::uint64_t entry = find_entry(block_address, rows, block_offset, offset, what);
+        const std::uint64_t row = entry / width_, column = entry % width_;
+        block_offset = checked_add(block_offset, row_offset_[row] + column * row_size_[row], what_);
+        block_size = row_size_[row];
+        block_address = entry_address_;
+        if (row < max_direct_rows_) break;
+        const std::uint64_t child_rows = log2_floor(row_size_[row]) - first_row_bits_ + 1;
+        if (child_rows >= rows || level >= 64) {
+          damaged(what_ + " nests an indirect block of " + str(child_rows) + " rows in one of " +
+                  str(rows));
+        }
+        rows = child_rows;
+      }
+    }
+    return direct_block_object(block_address, block_size, block_offset, offset, length, what);
+  }
+
+ private:
+  // An object too large for a heap block (over the heap's largest managed object), stored
+  // whole elsewhere in the file; HDF5 reads exactly its length.
+  std::pair<std::uint64_t, std::uint64_t> huge_object(const unsigned char* id,
+                                                      const std::string& what) {
+    const Hdf5Addressing& at = file_.addressing();
+    std::uint64_t address = 0, length = 0;
+    if (huge_direct_) {
+      address = little_endian(id + 1, at.address_bytes);
+      length = little_endian(id + 1 + at.address_bytes, at.length_bytes);
+    } else {
+      if (!huge_read_) {
+        huge_read_ = true;
+        if (!file_.undefined(huge_index_)) {
+          // Records: the object's address, its length, its ID.
+          walk_btree(
+              file_, huge_index_, what_ + "'s huge-object index", kHugeObjectIndex,
+              at.address_bytes + 2 * at.length_bytes,
+              [&](const unsigned char* record, std::size_t) {
+                huge_[little_endian(record + at.address_bytes + at.length_bytes, at.length_bytes)] =
+                    {little_endian(record, at.address_bytes),
+                     little_endian(record + at.address_bytes, at.length_bytes)};
+              });
+        }
+      }
+      const std::uint64_t key = little_endian(id + 1, huge_id_bytes_);
+      const auto found = huge_.find(key);
+      if (found == huge_.end()) {
+        damaged(what + " is huge object " + str(key) + ", which " + what_ +
+                "'s huge-object index does not hold");
+      }
+      std::tie(address, length) = found->second;
+    }
+    const std::uint64_t offset = file_.offset_of(address, what);
+    if (offset > at.file_bytes || length > at.file_bytes - offset) {
+      damaged(what + " (a huge heap object of " + str(length) + " bytes at byte " + str(offset) +
+              ") runs past the file's end (" + str(at.file_bytes) + " bytes)");
+    }
+    return {offset, length};
+  }
+
+  // The entry of the indirect block at `address` (of `rows` rows, heap offset `block_offset`)
+  // whose block holds heap offset `offset`; its child's address is left in entry_address_.
+  std::uint64_t find_entry(std::uint64_t address, std::uint64_t rows, std::uint64_t block_offset,
+                           std::uint64_t offset, const std::string& what) {
+    const Hdf5Addressing& at = file_.addressing();
+    const std::string block = what_ + "'s indirect block";
+    const std::uint64_t at_byte = file_.offset_of(address, block);
+    const std::size_t prefix = 4 + 1 + at.address_bytes + offset_bytes_;
+    const std::uint64_t entries = rows * width_;
+    const Bytes bytes = file_.read(at_byte, prefix + entries * at.address_bytes + 4,
+                                   block + " (" + str(rows) + " rows)");
+    check_block_prefix(bytes, "FHIB", block_offset, block, at_byte);
+    // The heap offset's row and column, as HDF5 computes them (H5HF__dtable_lookup).
+    const std::uint64_t relative = offset - block_offset;
+    std::uint64_t row = 0, column = 0;
+    if (relative < start_block_ * width_) {
+      column = relative / start_block_;
+    } else {
+      const unsigned high = log2_floor(relative);
+      row = high - first_row_bits_ + 1;
+      if (row < rows) column = (relative - (std::uint64_t{1} << high)) / row_size_[row];
+    }
+    if (row >= rows) {
+      damaged(what + " lies at heap offset " + str(offset) + ", past the " + str(rows) +
+              " rows of the indirect block at byte " + str(at_byte));
+    }
+    const std::uint64_t entry = row * width_ + column;
+    entry_address_ =
+        little_endian(bytes.data() + prefix + entry * at.address_bytes, at.address_bytes);
+    if (file_.undefined(entry_address_)) {
+      damaged(what + " lies at heap offset " + str(offset) +
+              ", in a block the heap never allocated");
+    }
+    return entry;
+  }
+
+  std::pair<std::uint64_t, std::uint64_t> direct_block_object(
+      std::uint64_t address, std::uint64_t size, std::uint64_t block_offset, std::uint64_t offset,
+      std::uint64_t length, const std::string& what) {
+    const std::string block = what_ + "'s direct block";
+    const std::uint64_t at_byte = file_.offset_of(address, block);
+    // HDF5 reads the whole block.
+    const Bytes bytes = file_.read(at_byte, size, block);
+    check_block_prefix(bytes, "FHDB", block_offset, block, at_byte);
+    const std::uint64_t prefix =
+        4 + 1 + file_.addressing().address_bytes + offset_bytes_ + (checksummed_ ? 4 : 0);
+    const std::uint64_t within = offset - block_offset;
+    if (within < prefix || within > size || length > size - within) {
+      damaged(what + " (" + str(length) + " bytes at heap offset " + str(offset) +
+              ") does not lie within the data of its " + str(size) + "-byte block at byte " +
+              str(at_byte));
+    }
+    return {at_byte + within, length};
+  }
+
+  // A heap block begins with its signature, version 0, the heap's address and its own offset
+  // in the heap, which HDF5 trusts when it finds an object in it.
+  void check_block_prefix(const Bytes& bytes, const char* signature, std::uint64_t block_offset,
+                          const std::string& block, std::uint64_t at_byte) const {
+    const std::size_t a = file_.addressing().address_bytes;
+    if (bytes.size() < 5 + a + offset_bytes_ || std::memcmp(bytes.data(), signature, 4) != 0 ||
+        bytes[4] != 0) {
+      damaged(block + " at byte " + str(at_byte) + " lacks the \"" + signature +
+              "\" signature of version 0");
+    }
+    const std::uint64_t heap = little_endian(bytes.data() + 5, a);
+    const std::uint64_t stored = little_endian(bytes.data() + 5 + a, offset_bytes_);
+    if (checked_add(file_.addressing().base, heap, block) != offset_ || stored != block_offset) {
+      damaged(block + " at byte " + str(at_byte) + " records heap offset " + str(stored) +
+              " (expected " + str(block_offset) + ") or another heap");
+    }
+  }
+
+  FileBytes& file_;
+  std::string what_;
+  std::uint64_t offset_ = 0;  // of the heap's header in the file
+  std::uint64_t max_object_ = 0, managed_size_ = 0, width_ = 0, start_block_ = 0;
+  std::uint64_t max_direct_ = 0, max_index_ = 0, root_ = 0, root_rows_ = 0;
+  bool checksummed_ = false;
+  unsigned start_bits_ = 0;
+  std::uint64_t first_row_bits_ = 0, max_root_rows_ = 0, max_direct_rows_ = 0;
+  std::size_t offset_bytes_ = 0, length_bytes_ = 0;
+  std::array<std::uint64_t, 65> row_size_{}, row_offset_{};
+  std::uint64_t entry_address_ = 0;
+  std::uint64_t huge_index_ = 0;
+  bool huge_direct_ = false;
+  std::size_t huge_id_bytes_ = 0;
+  std::map<std::uint64_t, std::pair<std::uint64_t, std::uint64_t>> huge_;  // ID: address, length
+  bool huge_read_ = false;
+};
+
+// The dense attribute store an attribute info message names: every attribute its name index
+// holds is checked as a message.
+void check_dense_attributes(FileBytes& file, std::uint64_t heap_address,
+                            std::uint64_t index_address) {
+  if (file.undefined(index_address)) {
+    damaged("its attribute info names a dense attribute heap but no name index");
+  }
+  FractalHeap heap(file, heap_address);
+  walk_btree(file, index_address, "its attribute name index", kDenseNameIndex, kNameRecordBytes,
+             [&](const unsigned char* record, std::size_t i) {
+               const std::string what = "densely stored attribute " + str(i);
+               if (record[kHeapIdBytes] & kMessageShared) {
+                 unsupported("keeps " + what + " as a shared message, which gladius does not read");
+               }
+               const auto [offset, length] = heap.locate(record, what);
+               const Bytes message = file.read(offset, length, what);
+               check_attribute_message(message.data(), message.size(), file.addressing(), what);
+             });
+}
+
+std::string message_name(unsigned type, std::size_t index) {
+  switch (type) {
+    case kAttributeMessage:
+      return "attribute message " + str(index);
+    case kContinuationMessage:
+      return "continuation message " + str(index);
+    case kAttributeInfoMessage:
+      return "attribute info message " + str(index);
+    default:
+      return "message " + str(index) + " (type " + str(type) + ")";
+  }
+}
+
+// Every chunk of the object header at file offset `start` and every message in them; the
+// attribute messages are checked, and the dense store an attribute info message names.
+void check_header(FileBytes& file, std::uint64_t start) {
+  const Hdf5Addressing& at = file.addressing();
+  const std::size_t a = at.address_bytes, l = at.length_bytes;
+  if (start >= at.file_bytes) damaged("it begins past the file's end");
+  const Bytes prefix = file.read(start, std::min<std::uint64_t>(64, at.file_bytes - start), "it");
+  Fields p(prefix.data(), prefix.size(), "its prefix");
+  struct Chunk {
+    std::uint64_t messages_at, messages_bytes;
+  };
+  std::vector<Chunk> chunks;
+  bool v2 = false;
+  std::size_t message_header = 8;
+  if (prefix[0] == 1) {
+    p.skip(2);
+    p.skip(2 + 4);  // message count, reference count
+    const std::uint64_t size = p.take(4);
+    chunks.push_back({start + 16, size});
+  } else if (prefix.size() >= 4 && std::memcmp(prefix.data(), "OHDR", 4) == 0) {
+    v2 = true;
+    p.skip(4);
+    const std::uint64_t version = p.take(1);
+    const std::uint64_t flags = p.take(1);
+    if (version != 2) unknown_version("an \"OHDR\" prefix", version, "2");
+    if (flags & ~std::uint64_t{0x3f}) damaged("it has unknown flags " + str(flags));
+    if (flags & 0x20) p.skip(16);  // access, modification, change and birth times
+    if (flags & 0x10) p.skip(4);   // attribute storage phase change values
+    const std::uint64_t size = p.take(std::size_t{1} << (flags & 3));
+    message_header = 4 + ((flags & 0x04) ? 2 : 0);  // creation order, when tracked
+    // The chunk ends with a checksum, which HDF5 reads too.
+    const std::uint64_t messages_at = start + p.used();
+    if (checked_add(size, 4, "its first chunk") > at.file_bytes - messages_at) {
+      damaged("its first chunk (" + str(size) + " bytes of messages at byte " + str(messages_at) +
+              ") runs past the file's end (" + str(at.file_bytes) + " bytes)");
+    }
+    chunks.push_back({messages_at, size});
+  } else {
+    damaged("it has neither version 1 nor the \"OHDR\" signature of version 2 (byte 0 is " +
+            str(prefix[0]) + ")");
+  }
+  std::set<std::uint64_t> visited{start, chunks[0].messages_at};
+  std::uint64_t dense_heap = 0, dense_index = 0;
+  bool attribute_info = false;
+  std::size_t index = 0;
+  for (std::size_t c = 0; c < chunks.size(); ++c) {
+    const std::string chunk_name = "its header chunk " + str(c);
+    const Bytes bytes = file.read(chunks[c].messages_at, chunks[c].messages_bytes, chunk_name);
+    if (!bytes.empty() && bytes.size() < message_header) {
+      damaged(chunk_name + " holds " + str(bytes.size()) + " bytes, less than one message header");
+    }
+    for (std::size_t pos = 0; bytes.size() - pos >= message_header; ++index) {
+      const unsigned char* h = bytes.data() + pos;
+      const unsigned type = v2 ? h[0] : unsigned(little_endian(h, 2));
+      const std::size_t size = static_cast<std::size_t>(little_endian(h + (v2 ? 1 : 2), 2));
+      const unsigned flags = v2 ? h[3] : h[4];
+      const std::size_t data_at = pos + message_header;
+      const std::string name = message_name(type, index);
+      if (size > bytes.size() - data_at) {
+        damaged(name + " claims " + str(size) + " bytes but its header chunk has " +
+                str(bytes.size() - data_at) + " left");
+      }
+      if (!v2 && size % 8 != 0) {
+        damaged(name + " claims " + str(size) + " bytes, not a multiple of 8");
+      }
+      const unsigned char* data = bytes.data() + data_at;
+      if (type == kContinuationMessage) {
+        Fields m(data, size, name);
+        const std::uint64_t address = m.take(a);
+        const std::uint64_t length = m.take(l);
+        const std::uint64_t chunk_at = file.offset_of(address, name);
+        if (chunk_at > at.file_bytes || length > at.file_bytes - chunk_at) {
+          damaged(name + " points to " + str(length) + " bytes at byte " + str(chunk_at) +
+                  ", past the file's end (" + str(at.file_bytes) + " bytes)");
+        }
+        if (!visited.insert(chunk_at).second) {
+          damaged(name + " leads back to the header chunk at byte " + str(chunk_at) + " (a cycle)");
+        }
+        if (chunks.size() >= kMaxHeaderChunks) {
+          damaged("it has more than " + str(kMaxHeaderChunks) + " chunks");
+        }
+        if (v2) {
+          // "OCHK", the messages, a checksum.
+          const Bytes signature = file.read(chunk_at, std::min<std::uint64_t>(4, length), name);
+          if (length < 8 || std::memcmp(signature.data(), "OCHK", 4) != 0) {
+            damaged(name + " leads to " + str(length) + " bytes at byte " + str(chunk_at) +
+                    " without the \"OCHK\" signature of a header chunk");
+          }
+          chunks.push_back({chunk_at + 4, length - 8});
+        } else {
+          chunks.push_back({chunk_at, length});
+        }
+      } else if (type == kAttributeMessage) {
+        if (flags & kMessageShared) {
+          unsupported("keeps " + name + " as a shared message, which gladius does not read");
+        }
+        check_attribute_message(data, size, at, name);
+      } else if (v2 && type == kAttributeInfoMessage && !attribute_info) {
+        // HDF5 reads the first, and only in a version-2 header.
+        Fields m(data, size, name);
+        const std::uint64_t version = m.take(1);
+        const std::uint64_t info_flags = m.take(1);
+        if (version != 0) unknown_version(name, version, "0");
+        if (info_flags > 3) damaged(name + " has unknown flags " + str(info_flags));
+        if (info_flags & 1) m.skip(2);  // the largest creation index
+        dense_heap = m.take(a);
+        dense_index = m.take(a);
+        if (info_flags & 2) m.skip(a);  // the creation order index
+        attribute_info = true;
+      }
+      pos = data_at + size;
+    }
+  }
+  if (attribute_info && !file.undefined(dense_heap)) {
+    check_dense_attributes(file, dense_heap, dense_index);
+  }
+}
+
+// Addresses and lengths are read into 64 bits.
+void check_field_sizes(const Hdf5Addressing& at) {
+  for (const auto& [bytes, name] :
+       {std::pair{at.address_bytes, "addresses"}, std::pair{at.length_bytes, "lengths"}}) {
+    if (bytes < 2 || bytes > 8) {
+      damaged("its superblock declares " + str(bytes) + "-byte " + name +
+              "; HDF5 files use 2 to 8");
+    }
+  }
+}
+
+}  // namespace
+
+std::string find_root_object_header(const std::filesystem::path& file, const Hdf5Addressing& at,
+                                    std::uint64_t& address) {
+  const std::string what = "its superblock (at byte " + str(at.base) + ")";
+  try {
+    check_field_sizes(at);
+    FileBytes bytes(file, at);
+    if (at.base >= at.file_bytes) damaged(what + " lies past the file's end");
+    const Bytes s = bytes.read(at.base, std::min<std::uint64_t>(96, at.file_bytes - at.base), what);
+    if (s.size() < 16 || std::memcmp(s.data(), kSuperblockSignature.data(), 8) != 0) {
+      damaged(what + " lacks the HDF5 signature");
+    }
+    const unsigned version = s[8];
+    std::size_t stored_address_bytes = 0, stored_length_bytes = 0, root_at = 0;
+    if (version <= 1) {
+      stored_address_bytes = s[13];
+      stored_length_bytes = s[14];
+      // The fixed fields, four addresses (base, free space, end of file, driver information),
+      // then the root group's symbol table entry: its name's offset, its object header.
+      root_at = (version == 0 ? 24 : 28) + 5 * at.address_bytes;
+    } else if (version <= 3) {
+      stored_address_bytes = s[9];
+      stored_length_bytes = s[10];
+      root_at = 12 + 3 * at.address_bytes;  // after base, extension and end-of-file addresses
+    } else {
+      unsupported(what + " has version " + str(version) + ", which HDF5 1.10 does not read");
+    }
+    if (stored_address_bytes != at.address_bytes || stored_length_bytes != at.length_bytes) {
+      damaged(what + " records " + str(stored_address_bytes) + "-byte addresses and " +
+              str(stored_length_bytes) + "-byte lengths, not the " + str(at.address_bytes) +
+              " and " + str(at.length_bytes) + " HDF5 read");
+    }
+    Fields f(s.data(), s.size(), what);
+    f.skip(root_at);
+    address = f.take(at.address_bytes);
+    if (bytes.undefined(address)) damaged(what + " records no root group");
+    return "";
+  } catch (const Refusal& r) {
+    return r.what + (r.damaged ? "; the file is damaged" : "");
+  }
+}
+
+std::string check_attribute_storage(const std::filesystem::path& file, const Hdf5Addressing& at,
+                                    std::uint64_t address, const std::string& header_name) {
+  // The checks name the header "it" and its parts "its ...", after the header's own name.
+  std::uint64_t start = 0;
+  std::string header = header_name;
+  try {
+    start = checked_add(at.base, address, "it");
+    header += " (at byte " + str(start) + ")";
+    check_field_sizes(at);
+    FileBytes bytes(file, at);
+    check_header(bytes, start);
+    return "";
+  } catch (const Refusal& r) {
+    return r.damaged ? header + " is damaged: " + r.what : header + " " + r.what;
+  }
+}
+
+}  // namespace gladius::data_detail
