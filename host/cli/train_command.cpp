@@ -491,7 +491,12 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
               << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
       if (eval[0]) {
         log_out << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
-                << o.eval_policy << ", " << o.eval_episodes << " episodes)";
+                << o.eval_policy;
+        // The evaluation acts through the behaviour filter where the replica has one.
+        if (const float tau = config.replicas[0].support_filter; tau > 0) {
+          log_out << " within the behaviour filter " << tau;
+        }
+        log_out << ", " << o.eval_episodes << " episodes)";
       }
       // Flushed at once: a run's log is most often a file followed with tail -f (nohup,
       // a batch job), where a buffered stream shows nothing for many log intervals.
