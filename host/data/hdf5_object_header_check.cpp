@@ -17,6 +17,13 @@ namespace {
 // Layouts of the HDF5 file format (superblock versions 0 to 3, object header versions 1 and 2,
 // fractal heap and v2 B-tree version 0), as HDF5 1.10 reads them. All fields little-endian.
 constexpr std::string_view kSuperblockSignature = "\x89HDF\r\n\x1a\n";
+constexpr unsigned kDataspaceMessage = 0x01;
+constexpr unsigned kDatatypeMessage = 0x03;
+constexpr unsigned kOldFillValueMessage = 0x04;
+constexpr unsigned kFillValueMessage = 0x05;
+constexpr unsigned kExternalFilesMessage = 0x07;
+constexpr unsigned kLayoutMessage = 0x08;
+constexpr unsigned kFilterPipelineMessage = 0x0B;
 constexpr unsigned kAttributeMessage = 0x0C;
 constexpr unsigned kContinuationMessage = 0x10;
 constexpr unsigned kAttributeInfoMessage = 0x15;
@@ -25,7 +32,9 @@ constexpr unsigned kHugeObjectIndex = 1;      // v2 B-tree types: a fractal heap
 constexpr unsigned kDenseNameIndex = 8;       // and the attribute names of a dense store
 constexpr std::size_t kNameRecordBytes = 17;  // heap ID 8, flags 1, creation order 4, hash 4
 constexpr std::size_t kHeapIdBytes = 8;
-constexpr std::size_t kMaxRank = 32;  // H5S_MAX_RANK
+constexpr std::size_t kMaxRank = 32;     // H5S_MAX_RANK
+constexpr std::size_t kMaxFilters = 32;  // H5Z_MAX_NFILTERS
+constexpr unsigned kFixedPointClass = 0;
 
 // Bounds on structures that could otherwise be followed forever: far above what any writer
 // produces (a root group's header holds a few chunks; datatypes nest a few levels).
@@ -176,8 +185,12 @@ std::size_t pad8(std::size_t v) {
 // A datatype description, parsed as HDF5's decoder walks it; returns the type's size, the
 // bytes of one value. Each size is checked to agree with what HDF5 later computes from the
 // parts (an enum's base, an array's elements, a variable-length value's stored reference), so
-// that buffers sized by the one are never filled by the other.
-std::uint64_t parse_datatype(Fields& f, const Hdf5Addressing& at, int depth) {
+// that buffers sized by the one are never filled by the other: HDF5 1.10.8 copies an enum's
+// values by the enum's size into a buffer its decoder sized by the base's (H5T_copy, as opening
+// a dataset does; fuzz/regressions/fuzz_minari_reader/dataset-enum-larger-than-its-base.hdf5).
+// The type's class is left in `type_class_out` when given.
+std::uint64_t parse_datatype(Fields& f, const Hdf5Addressing& at, int depth,
+                             unsigned* type_class_out = nullptr) {
   if (depth > kMaxTypeNesting) {
     damaged(f.what() + " nests datatypes more than " + str(kMaxTypeNesting) + " deep");
   }
@@ -190,6 +203,7 @@ std::uint64_t parse_datatype(Fields& f, const Hdf5Addressing& at, int depth) {
   }
   const std::uint64_t size = f.take(4);
   if (size == 0) damaged(f.what() + " is a type of 0 bytes");
+  if (type_class_out != nullptr) *type_class_out = type_class;
   switch (type_class) {
     case 0:  // fixed-point: bit offset, precision
     case 4:  // bitfield: the same
@@ -240,7 +254,12 @@ std::uint64_t parse_datatype(Fields& f, const Hdf5Addressing& at, int depth) {
     }
     case 8: {  // enumeration: a base type, then the names, then the values
       const std::uint64_t members = bits & 0xffff;
-      const std::uint64_t base = parse_datatype(f, at, depth + 1);
+      unsigned base_class = 0;
+      const std::uint64_t base = parse_datatype(f, at, depth + 1, &base_class);
+      if (base_class != kFixedPointClass) {
+        damaged(f.what() + " holds an enum over a type of class " + str(base_class) +
+                " (an enum's base is an integer)");
+      }
       if (base != size) {
         damaged(f.what() + " holds a " + str(size) + "-byte enum over a " + str(base) +
                 "-byte base (the sizes must agree)");
@@ -286,8 +305,10 @@ std::uint64_t parse_datatype(Fields& f, const Hdf5Addressing& at, int depth) {
   return size;
 }
 
-// A dataspace description; returns how many values it holds.
-std::uint64_t parse_dataspace(Fields& f, const Hdf5Addressing& at) {
+// A dataspace description; returns how many values it holds, and leaves its rank in
+// `rank_out` when given.
+std::uint64_t parse_dataspace(Fields& f, const Hdf5Addressing& at,
+                              std::uint64_t* rank_out = nullptr) {
   const std::uint64_t version = f.take(1);
   if (version < 1 || version > 2) {
     unknown_version(f.what(), version, "1 and 2");
@@ -296,6 +317,7 @@ std::uint64_t parse_dataspace(Fields& f, const Hdf5Addressing& at) {
   if (rank > kMaxRank) {
     damaged(f.what() + " is of " + str(rank) + " dimensions (at most 32)");
   }
+  if (rank_out != nullptr) *rank_out = rank;
   const std::uint64_t flags = f.take(1);
   bool null = false;
   if (version == 2) {
@@ -725,8 +747,323 @@ void check_dense_attributes(FileBytes& file, std::uint64_t heap_address,
              });
 }
 
+// What a dataset's header states across its messages, from the first message of each kind
+// (the one HDF5 reads), for the checks that compare one message with another.
+struct DatasetParts {
+  bool has_space = false, has_type = false, has_fill = false, has_layout = false;
+  std::uint64_t rank = 0, values = 0;  // the dataspace's
+  std::uint64_t value_bytes = 0;       // the datatype's
+  std::string fill_name;
+  bool fill_is_old = false;
+  std::uint64_t fill_bytes = 0;  // a defined fill value's, 0 when there is none
+  std::string layout_name;
+  unsigned layout_class = 0;        // 0 compact, 1 contiguous, 2 chunked
+  std::uint64_t stored_bytes = 0;   // compact data's, or the contiguous storage's
+  bool allocated = false;           // contiguous storage has an address and a stated size
+  std::uint64_t chunk_dims = 0;     // a chunk's dimensions, the element's size among them
+  std::uint64_t chunk_element = 0;  // ... which is the last (0 where not stated)
+};
+
+// A dataset message (dataspace, datatype, fill value, layout, filter pipeline) is not parsed
+// when shared: its data would be a reference to the message kept elsewhere.
+void refuse_shared(unsigned flags, const std::string& name) {
+  if (flags & kMessageShared) {
+    unsupported("keeps " + name + " in another object (shared), which gladius does not read");
+  }
+}
+
+// A fill value message: HDF5 1.10.8 copies as many bytes as its size field states.
+void check_fill_value(Fields& m, unsigned type, DatasetParts& parts) {
+  std::uint64_t bytes = 0;
+  if (type == kOldFillValueMessage) {
+    bytes = m.take(4);
+  } else {
+    const std::uint64_t version = m.take(1);
+    if (version < 1 || version > 3) unknown_version(m.what(), version, "1 to 3");
+    bool defined = false;
+    if (version < 3) {
+      m.skip(2);  // when space is allocated, when the fill value is written
+      defined = m.take(1) != 0;
+    } else {
+      const std::uint64_t flags = m.take(1);
+      if (flags & ~std::uint64_t{0x3f}) damaged(m.what() + " has unknown flags " + str(flags));
+      defined = (flags & 0x20) != 0;  // "has a value"; 0x10 marks it undefined
+    }
+    if (defined) bytes = m.take(4);
+  }
+  m.skip(bytes);
+  // HDF5 prefers the new message to the old when a header holds both.
+  if (!parts.has_fill || (type == kFillValueMessage && parts.fill_is_old)) {
+    parts.has_fill = true;
+    parts.fill_is_old = type == kOldFillValueMessage;
+    parts.fill_name = m.what();
+    parts.fill_bytes = bytes;
+  }
+}
+
+// A layout message (versions 1 to 4): compact data must lie within it, and the storage it
+// addresses within the file. The chunk index itself is left to HDF5, which checks the
+// signatures and checksums of its nodes.
+void check_layout(Fields& m, FileBytes& file, DatasetParts& parts) {
+  const Hdf5Addressing& at = file.addressing();
+  const std::uint64_t version = m.take(1);
+  if (version < 1 || version > 4) unknown_version(m.what(), version, "1 to 4");
+  std::uint64_t layout_class = 0, address = 0, stored = 0, chunk_dims = 0, element = 0;
+  bool has_address = false;
+  bool sized = true;  // contiguous storage states its size
+  // Chunk dimensions: the dataspace's rank of them, then the element's size.
+  auto check_chunk_dims = [&](std::uint64_t dims) {
+    if (dims < 2 || dims > kMaxRank + 1) {
+      damaged(m.what() + " gives chunks " + str(dims) + " dimensions (2 to 33, the last the " +
+              "element's size)");
+    }
+  };
+  if (version < 3) {
+    chunk_dims = m.take(1);
+    layout_class = m.take(1);
+    m.skip(5);
+    if (layout_class > 2) damaged(m.what() + " is of unknown class " + str(layout_class));
+    if (chunk_dims == 0 || chunk_dims > kMaxRank + 1) {
+      damaged(m.what() + " is of " + str(chunk_dims) + " dimensions (1 to 33)");
+    }
+    if (layout_class != 0) {
+      address = m.take(at.address_bytes);
+      has_address = true;
+    }
+    // The dimensions (a chunk's with the element's size last, which only versions 3 and 4 are
+    // checked for); how much contiguous data these versions hold is left to HDF5, which
+    // computes it from them.
+    m.skip(4 * chunk_dims);
+    sized = false;
+    if (layout_class == 0) {
+      stored = m.take(4);
+      m.skip(stored);
+    }
+    if (layout_class == 2) {
+      check_chunk_dims(chunk_dims);
+    } else {
+      chunk_dims = 0;
+    }
+  } else {
+    layout_class = m.take(1);
+    switch (layout_class) {
+      case 0:  // compact: the data, in the message
+        stored = m.take(2);
+        m.skip(stored);
+        break;
+      case 1:  // contiguous: where the data is, and its size
+        address = m.take(at.address_bytes);
+        stored = m.take(at.length_bytes);
+        has_address = true;
+        break;
+      case 2: {  // chunked
+        std::size_t dim_bytes = 4;
+        std::uint64_t flags = 0;
+        if (version == 4) {
+          flags = m.take(1);
+          if (flags & ~std::uint64_t{3}) {
+            damaged(m.what() + " has unknown chunk flags " + str(flags));
+          }
+        }
+        chunk_dims = m.take(1);
+        check_chunk_dims(chunk_dims);
+        if (version == 3) {
+          address = m.take(at.address_bytes);
+          has_address = true;
+        } else {
+          dim_bytes = static_cast<std::size_t>(m.take(1));
+          if (dim_bytes == 0 || dim_bytes > 8) {
+            damaged(m.what() + " encodes chunk dimensions in " + str(dim_bytes) +
+                    " bytes (1 to 8)");
+          }
+        }
+        for (std::uint64_t d = 0; d < chunk_dims; ++d) {
+          element = m.take(dim_bytes);
+          if (element == 0) damaged(m.what() + " has a chunk dimension of 0");
+        }
+        if (version == 4) {
+          const std::uint64_t index = m.take(1);
+          switch (index) {
+            case 1:                                        // a single chunk
+              if (flags & 2) m.skip(at.length_bytes + 4);  // its filtered size and filter mask
+              break;
+            case 2:  // implicit
+              break;
+            case 3:  // fixed array: page bits
+              m.skip(1);
+              break;
+            case 4:  // extensible array: five parameters
+              m.skip(5);
+              break;
+            case 5:  // v2 B-tree: node size, split and merge percentages
+              m.skip(6);
+              break;
+            default:
+              damaged(m.what() + " names an unknown chunk index type " + str(index));
+          }
+          address = m.take(at.address_bytes);
+          has_address = true;
+        }
+        break;
+      }
+      case 3:
+        unsupported("keeps " + m.what() + " as a virtual dataset (data in other datasets or " +
+                    "files), which gladius does not read");
+      default:
+        damaged(m.what() + " is of unknown class " + str(layout_class));
+    }
+  }
+  const bool allocated = has_address && !file.undefined(address);
+  if (allocated) {
+    const std::uint64_t offset = file.offset_of(address, m.what());
+    // A chunk index is read from where it begins; contiguous data for its whole size.
+    const std::uint64_t extent = layout_class == 1 && sized ? stored : 1;
+    if (offset > at.file_bytes || extent > at.file_bytes - offset) {
+      damaged(m.what() + " places " +
+              (layout_class != 1 ? std::string("its chunk index")
+               : sized           ? str(stored) + " bytes of data"
+                                 : std::string("its data")) +
+              " at byte " + str(offset) + ", past the file's end (" + str(at.file_bytes) +
+              " bytes)");
+    }
+  }
+  if (!parts.has_layout) {
+    parts.has_layout = true;
+    parts.layout_name = m.what();
+    parts.layout_class = static_cast<unsigned>(layout_class);
+    parts.stored_bytes = stored;
+    parts.allocated = allocated && sized;
+    parts.chunk_dims = chunk_dims;
+    parts.chunk_element = element;
+  }
+}
+
+// A filter pipeline message: HDF5 1.10.8 takes a filter's name to its NUL wherever that is.
+void check_filter_pipeline(Fields& m) {
+  const std::uint64_t version = m.take(1);
+  if (version < 1 || version > 2) unknown_version(m.what(), version, "1 and 2");
+  const std::uint64_t filters = m.take(1);
+  if (filters > kMaxFilters) {
+    damaged(m.what() + " lists " + str(filters) + " filters (at most " + str(kMaxFilters) + ")");
+  }
+  if (version == 1) m.skip(6);
+  for (std::uint64_t i = 0; i < filters; ++i) {
+    const std::uint64_t id = m.take(2);
+    const std::uint64_t name_bytes = version == 1 || id >= 256 ? m.take(2) : 0;
+    m.skip(2);  // flags
+    const std::uint64_t values = m.take(2);
+    if (version == 1 && name_bytes % 8 != 0) {
+      damaged(m.what() + " gives filter " + str(i) + " a name of " + str(name_bytes) +
+              " bytes, not a multiple of 8");
+    }
+    if (name_bytes > 0) {
+      const std::size_t name = m.name_length("a filter's name");
+      if (name >= name_bytes) {
+        damaged(m.what() + " gives filter " + str(i) + " a name not NUL-terminated within its " +
+                str(name_bytes) + " bytes");
+      }
+      m.skip(name_bytes);
+    }
+    m.skip(checked_mul(values, 4, m.what() + "'s filter values"));
+    if (version == 1 && values % 2 == 1) m.skip(4);
+  }
+}
+
+// The messages of one dataset, compared: HDF5 1.10.8 reads data by what the dataspace and
+// datatype state from storage whose size the layout states, and fills a dataset without
+// storage with a fill value of the datatype's size.
+void check_dataset_parts(const DatasetParts& p) {
+  const bool typed = p.has_space && p.has_type;
+  const std::uint64_t data_bytes =
+      typed ? checked_mul(p.values, p.value_bytes, "its data") : std::uint64_t{0};
+  if (p.has_type && p.has_fill && p.fill_bytes != 0 && p.fill_bytes != p.value_bytes) {
+    damaged(p.fill_name + " holds a " + str(p.fill_bytes) + "-byte fill value for values of " +
+            str(p.value_bytes) + " bytes");
+  }
+  if (!p.has_layout) return;
+  if (p.layout_class == 0 && typed && p.stored_bytes != data_bytes) {
+    damaged(p.layout_name + " holds " + str(p.stored_bytes) + " bytes of compact data; its " +
+            str(p.values) + " values of " + str(p.value_bytes) + " bytes take " + str(data_bytes));
+  }
+  if (p.layout_class == 1 && typed && p.allocated && p.stored_bytes < data_bytes) {
+    damaged(p.layout_name + " stores " + str(p.stored_bytes) + " bytes of contiguous data; its " +
+            str(p.values) + " values of " + str(p.value_bytes) + " bytes take " + str(data_bytes));
+  }
+  if (p.layout_class == 2) {
+    if (p.has_space && p.chunk_dims - 1 != p.rank) {
+      damaged(p.layout_name + " gives chunks " + str(p.chunk_dims - 1) +
+              " dimensions; the dataspace has " + str(p.rank));
+    }
+    if (p.has_type && p.chunk_element != 0 && p.chunk_element != p.value_bytes) {
+      damaged(p.layout_name + " gives chunks " + str(p.chunk_element) + "-byte elements; the " +
+              "datatype's are " + str(p.value_bytes) + " bytes");
+    }
+  }
+}
+
+// One message of a dataset's header, checked and its facts kept in `parts`.
+void check_dataset_message(unsigned type, unsigned flags, const unsigned char* data,
+                           std::size_t size, const std::string& name, FileBytes& file,
+                           DatasetParts& parts) {
+  const Hdf5Addressing& at = file.addressing();
+  Fields m(data, size, name);
+  switch (type) {
+    case kDataspaceMessage: {
+      refuse_shared(flags, name);
+      std::uint64_t rank = 0;
+      const std::uint64_t values = parse_dataspace(m, at, &rank);
+      if (!parts.has_space) {
+        parts.has_space = true;
+        parts.rank = rank;
+        parts.values = values;
+      }
+      break;
+    }
+    case kDatatypeMessage: {
+      refuse_shared(flags, name);
+      const std::uint64_t bytes = parse_datatype(m, at, 0);
+      if (!parts.has_type) {
+        parts.has_type = true;
+        parts.value_bytes = bytes;
+      }
+      break;
+    }
+    case kOldFillValueMessage:
+    case kFillValueMessage:
+      refuse_shared(flags, name);
+      check_fill_value(m, type, parts);
+      break;
+    case kLayoutMessage:
+      check_layout(m, file, parts);
+      break;
+    case kFilterPipelineMessage:
+      refuse_shared(flags, name);
+      check_filter_pipeline(m);
+      break;
+    case kExternalFilesMessage:
+      unsupported("keeps its data in external files (" + name +
+                  "), outside this one, which gladius does not read");
+    default:
+      break;
+  }
+}
+
 std::string message_name(unsigned type, std::size_t index) {
   switch (type) {
+    case kDataspaceMessage:
+      return "dataspace message " + str(index);
+    case kDatatypeMessage:
+      return "datatype message " + str(index);
+    case kOldFillValueMessage:
+      return "fill value message " + str(index);
+    case kFillValueMessage:
+      return "fill value message " + str(index);
+    case kLayoutMessage:
+      return "layout message " + str(index);
+    case kFilterPipelineMessage:
+      return "filter pipeline message " + str(index);
+    case kExternalFilesMessage:
+      return "external file list message " + str(index);
     case kAttributeMessage:
       return "attribute message " + str(index);
     case kContinuationMessage:
@@ -739,7 +1076,8 @@ std::string message_name(unsigned type, std::size_t index) {
 }
 
 // Every chunk of the object header at file offset `start` and every message in them; the
-// attribute messages are checked, and the dense store an attribute info message names.
+// attribute messages are checked, and the dense store an attribute info message names, and the
+// messages opening a dataset decodes, each alone and against the others.
 void check_header(FileBytes& file, std::uint64_t start) {
   const Hdf5Addressing& at = file.addressing();
   const std::size_t a = at.address_bytes, l = at.length_bytes;
@@ -782,6 +1120,7 @@ void check_header(FileBytes& file, std::uint64_t start) {
   std::set<std::uint64_t> visited{start, chunks[0].messages_at};
   std::uint64_t dense_heap = 0, dense_index = 0;
   bool attribute_info = false;
+  DatasetParts dataset;
   std::size_t index = 0;
   for (std::size_t c = 0; c < chunks.size(); ++c) {
     const std::string chunk_name = "its header chunk " + str(c);
@@ -847,10 +1186,13 @@ void check_header(FileBytes& file, std::uint64_t start) {
         dense_index = m.take(a);
         if (info_flags & 2) m.skip(a);  // the creation order index
         attribute_info = true;
+      } else {
+        check_dataset_message(type, flags, data, size, name, file, dataset);
       }
       pos = data_at + size;
     }
   }
+  check_dataset_parts(dataset);
   if (attribute_info && !file.undefined(dense_heap)) {
     check_dense_attributes(file, dense_heap, dense_index);
   }
@@ -912,6 +1254,11 @@ std::string find_root_object_header(const std::filesystem::path& file, const Hdf
 
 std::string check_attribute_storage(const std::filesystem::path& file, const Hdf5Addressing& at,
                                     std::uint64_t address, const std::string& header_name) {
+  return check_object_header(file, at, address, header_name);
+}
+
+std::string check_object_header(const std::filesystem::path& file, const Hdf5Addressing& at,
+                                std::uint64_t address, const std::string& header_name) {
   // The checks name the header "it" and its parts "its ...", after the header's own name.
   std::uint64_t start = 0;
   std::string header = header_name;

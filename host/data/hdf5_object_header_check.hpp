@@ -1,5 +1,6 @@
-// An object header's attribute storage, parsed from the file's bytes before HDF5 looks an
-// attribute up in it, such as the root group's, where Minari 0.4 keeps its spaces.
+// An object header, parsed from the file's bytes before HDF5 looks an attribute up in it, such
+// as the root group's, where Minari 0.4 keeps its spaces, or opens it as a dataset, such as an
+// episode's arrays.
 //
 // HDF5 1.10.8 (Debian 12's libhdf5-103) finds an attribute by decoding attribute messages:
 // every one in the object's header, or for an object that keeps its attributes densely, those
@@ -12,9 +13,16 @@
 // that lead to dense attributes it trusts too: a record count above what a node can hold, or a heap
 // block whose recorded offset is not its own, sends it outside the node or block it read.
 //
+// Opening a dataset decodes the messages that describe it, trusted the same way: an enum larger
+// than its base makes HDF5 copy the members' values by the enum's size out of a buffer sized by
+// the base's (fuzz/regressions/fuzz_minari_reader/dataset-enum-larger-than-its-base.hdf5, a
+// crash in H5T_copy), and a fill value, compact data or filter name is copied by the size or to
+// the NUL the message states.
+//
 // gladius walks the same structures first, every chunk of the header, every attribute message
-// and every dense attribute the name index holds, and checks each against what it claims to
-// hold, as GlobalHeapIndex does for the strings those attributes refer to.
+// and every dense attribute the name index holds, and every message a dataset's open decodes,
+// and checks each against what it claims to hold, as GlobalHeapIndex does for the strings those
+// attributes refer to.
 #pragma once
 
 #include <cstddef>
@@ -44,5 +52,19 @@ std::string find_root_object_header(const std::filesystem::path& file, const Hdf
 // as are versions HDF5 1.10 does not read.
 std::string check_attribute_storage(const std::filesystem::path& file, const Hdf5Addressing& at,
                                     std::uint64_t address, const std::string& header_name);
+
+// "" when opening the object whose header is at `address` (from the base), a dataset or a
+// group, and looking up its attributes keeps HDF5 1.10's decoding within the bytes it reads;
+// otherwise what is wrong, beginning with `header_name`. Beyond the attribute storage (as
+// check_attribute_storage), each message opening a dataset decodes is parsed within its size:
+// the dataspace (at most 32 dimensions), the datatype (compound members within the compound,
+// an enum as large as its integer base, an array as large as its elements, nesting bounded),
+// the fill value, the layout (compact data within the message, contiguous data and the chunk
+// index within the file) and the filter pipeline; and they are compared (compact or contiguous
+// storage holding the dataspace's values, chunks of the dataspace's rank and the datatype's
+// size, a fill value of that size). External storage and virtual layouts are refused as forms
+// gladius does not read, as are shared messages.
+std::string check_object_header(const std::filesystem::path& file, const Hdf5Addressing& at,
+                                std::uint64_t address, const std::string& header_name);
 
 }  // namespace gladius::data_detail

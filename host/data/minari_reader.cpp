@@ -261,10 +261,9 @@ class AttributeReader {
   std::size_t address_bytes_;
 };
 
-RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::string& file_label,
-                                 const fs::path& metadata_path, std::uintmax_t file_bytes) {
-  // The string attributes h5py writes are variable-length, kept in the global heap: the heap
-  // is walked, and each string's reference checked against it, before HDF5 reads one.
+// How the file addresses its metadata, as HDF5 read it from the superblock.
+data_detail::Hdf5Addressing read_addressing(hid_t file, const std::string& file_label,
+                                            std::uintmax_t file_bytes) {
   const Hid create(H5Fget_create_plist(file));
   std::size_t address_bytes = 0, length_bytes = 0;
   hsize_t base = 0;
@@ -272,10 +271,21 @@ RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::st
       H5Pget_userblock(create.get(), &base) < 0 || address_bytes < 2 || address_bytes > 8) {
     fail(file_label, "", "its superblock cannot be read (is the file damaged?)");
   }
+  return {file_bytes, base, address_bytes, length_bytes};
+}
+
+RawMetadata read_root_attributes(hid_t file, const fs::path& path, const std::string& file_label,
+                                 const fs::path& metadata_path,
+                                 const data_detail::Hdf5Addressing& addressing) {
+  // The string attributes h5py writes are variable-length, kept in the global heap: the heap
+  // is walked, and each string's reference checked against it, before HDF5 reads one.
+  const std::uintmax_t file_bytes = addressing.file_bytes;
+  const std::uint64_t base = addressing.base;
+  const std::size_t address_bytes = addressing.address_bytes;
+  const std::size_t length_bytes = addressing.length_bytes;
   // Looking an attribute up decodes the root group's attribute messages, which HDF5 1.10.8
   // trusts as far as reading past them (as in an episode group; see EpisodeReader::read): the
   // header and whatever holds its attributes are checked from the file's bytes first.
-  const data_detail::Hdf5Addressing addressing{file_bytes, base, address_bytes, length_bytes};
   std::uint64_t root_header = 0;
   std::string problem = data_detail::find_root_object_header(path, addressing, root_header);
   if (problem.empty()) {
@@ -353,11 +363,23 @@ std::vector<std::pair<std::int64_t, std::string>> list_episodes(hid_t file,
   return episodes;
 }
 
+// The file whose objects' headers are checked before HDF5 opens them.
+struct HeaderCheck {
+  fs::path path;
+  data_detail::Hdf5Addressing addressing;
+};
+
 // Opens the object a link of `parent` names, refusing soft and external links: an external
 // link names another file (which could be a FIFO or a device, or some other user's data) and
 // a soft link another path of this one, so only hard links, the form h5py writes, are read.
+// Opening a dataset decodes its dataspace, datatype, fill value, layout and filter messages,
+// which HDF5 1.10.8 trusts as far as reading out of bounds (an enum larger than its base made
+// it copy megabytes past a two-byte buffer; fuzz/regressions/fuzz_minari_reader/
+// dataset-enum-larger-than-its-base.hdf5): given `check`, the object's header, found from the
+// link alone, is parsed from the file's bytes first. An episode group is opened without it:
+// opening a group decodes none of its messages' contents, and its attributes are not read.
 Hid open_hard_link(hid_t parent, const std::string& name, const std::string& file_label,
-                   const std::string& where) {
+                   const std::string& where, const HeaderCheck* check = nullptr) {
   H5L_info_t link{};
   if (H5Lget_info(parent, name.c_str(), &link, H5P_DEFAULT) < 0) {
     fail(file_label, where, "cannot be opened (its link is unreadable; is the file corrupt?)");
@@ -369,6 +391,13 @@ Hid open_hard_link(hid_t parent, const std::string& name, const std::string& fil
               : link.type == H5L_TYPE_EXTERNAL ? "an external link to another file"
                                                : "a user-defined link") +
              "; gladius reads only groups and datasets stored in the file itself");
+  }
+  // A hard link's address is its object's header, from the base (the check refuses one past
+  // the file's end).
+  if (check != nullptr) {
+    const std::string problem = data_detail::check_object_header(
+        check->path, check->addressing, link.u.address, "its object header");
+    if (!problem.empty()) fail(file_label, where, problem);
   }
   Hid object(H5Oopen(parent, name.c_str(), H5P_DEFAULT));
   if (!object) {
@@ -401,9 +430,10 @@ struct BoundsTally {
 
 class EpisodeReader {
  public:
-  EpisodeReader(std::string file_label, const data_detail::BoxSpace& box, int num_actions,
-                std::uintmax_t file_bytes)
+  EpisodeReader(std::string file_label, HeaderCheck check, const data_detail::BoxSpace& box,
+                int num_actions, std::uintmax_t file_bytes)
       : file_(std::move(file_label)),
+        check_(std::move(check)),
         box_(box),
         obs_dim_(box.dim),
         num_actions_(num_actions),
@@ -461,7 +491,7 @@ class EpisodeReader {
            "is missing; a Minari episode needs observations, actions, rewards, "
            "terminations and truncations");
     }
-    f.dataset = open_hard_link(group, name, file_, f.where);
+    f.dataset = open_hard_link(group, name, file_, f.where, &check_);
     if (H5Iget_type(f.dataset.get()) != H5I_DATASET) {
       fail(file_, f.where,
            "is a group, not an array (a Dict or Tuple space?); gladius reads a "
@@ -723,6 +753,7 @@ class EpisodeReader {
   }
 
   std::string file_;
+  HeaderCheck check_;
   const data_detail::BoxSpace& box_;
   int obs_dim_;
   int num_actions_;
@@ -744,11 +775,13 @@ Dataset load_minari_checked(const fs::path& path, MinariMetadata* metadata) {
   Hid file(H5Fopen(where.hdf5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
   if (!file) fail(file_label, "", "cannot be opened (is it truncated or still being written?)");
 
+  const data_detail::Hdf5Addressing addressing =
+      read_addressing(file.get(), file_label, file_bytes);
   std::error_code ec;
   const RawMetadata raw =
       fs::exists(where.metadata, ec)
           ? read_metadata_json(where.metadata)
-          : read_root_attributes(file.get(), where.hdf5, file_label, where.metadata, file_bytes);
+          : read_root_attributes(file.get(), where.hdf5, file_label, where.metadata, addressing);
   const data_detail::BoxSpace box =
       data_detail::parse_box_space(raw.observation_space, raw.origin + ": observation_space");
   const int num_actions =
@@ -764,7 +797,8 @@ Dataset load_minari_checked(const fs::path& path, MinariMetadata* metadata) {
              std::to_string(names.size()) + " episodes; the dataset is incomplete or mixed up");
   }
 
-  EpisodeReader reader(file_label, box, num_actions, file_bytes);
+  EpisodeReader reader(file_label, HeaderCheck{where.hdf5, addressing}, box, num_actions,
+                       file_bytes);
   std::vector<Episode> episodes;
   episodes.reserve(names.size());
   std::int64_t steps = 0;

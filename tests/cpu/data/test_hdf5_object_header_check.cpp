@@ -3,7 +3,10 @@
 // their root attributes in the header (the default format) or in a fractal heap (h5py's
 // track_order=True, as Minari 0.4 created its files), and load as before; each kind of damage
 // is refused with a message naming what is wrong, found by patching bytes located by parsing
-// the file that the test writes; and the group the fuzzer found is flagged.
+// the file that the test writes; and the group the fuzzer found is flagged. The episodes'
+// datasets, checked the same way before HDF5 opens them, pass in every layout h5py writes, and
+// damage to their datatype, dataspace, fill value or layout is refused by name, as is the
+// dataset the fuzzer found.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <hdf5.h>
@@ -27,15 +30,16 @@ namespace {
 
 namespace fs = std::filesystem;
 using data_detail::check_attribute_storage;
+using data_detail::check_object_header;
 using data_detail::find_root_object_header;
 using data_detail::Hdf5Addressing;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 const fs::path kFixtures = fs::path(GLADIUS_TEST_DATA_DIR) / "minari";
-const fs::path kRegression = fs::path(GLADIUS_TEST_DATA_DIR).parent_path().parent_path() / "fuzz" /
-                             "regressions" / "fuzz_minari_reader" /
-                             "attribute-message-past-header.hdf5";
+const fs::path kRegressions = fs::path(GLADIUS_TEST_DATA_DIR).parent_path().parent_path() / "fuzz" /
+                              "regressions" / "fuzz_minari_reader";
+const fs::path kRegression = kRegressions / "attribute-message-past-header.hdf5";
 constexpr const char* kRoot = "the root group's object header";
 
 fs::path scratch_root() {
@@ -96,25 +100,66 @@ struct Id {
   operator hid_t() const { return id; }
 };
 
-void write(hid_t group, const char* name, hid_t type, std::vector<hsize_t> dims, const void* data) {
-  const Id space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
-  const Id dataset(H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+// How the episodes' datasets are stored: HDF5's default (contiguous), as h5py writes them
+// given chunks and compression (chunked in rows of 2, gzip, a fill value, rows unlimited), or
+// in their headers (compact).
+enum class Layout { kContiguous, kChunkedGzip, kCompact };
+
+void write(hid_t group, const char* name, hid_t type, std::vector<hsize_t> dims, const void* data,
+           Layout layout = Layout::kContiguous) {
+  std::vector<hsize_t> max_dims = dims;
+  if (layout == Layout::kChunkedGzip) max_dims[0] = H5S_UNLIMITED;
+  const Id space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), max_dims.data()));
+  const Id create(H5Pcreate(H5P_DATASET_CREATE));
+  if (layout == Layout::kChunkedGzip) {
+    std::vector<hsize_t> chunk = dims;
+    chunk[0] = 2;
+    H5Pset_chunk(create, static_cast<int>(chunk.size()), chunk.data());
+    H5Pset_deflate(create, 4);
+    const std::vector<unsigned char> zero(H5Tget_size(type), 0);
+    H5Pset_fill_value(create, type, zero.data());
+  } else if (layout == Layout::kCompact) {
+    H5Pset_layout(create, H5D_COMPACT);
+  }
+  const Id dataset(H5Dcreate2(group, name, type, space, H5P_DEFAULT, create, H5P_DEFAULT));
   H5Dwrite(dataset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
 }
 
-// One CartPole-shaped episode of `steps` steps, terminated on its last.
-void write_episode(hid_t file, const char* name, hsize_t steps) {
+// h5py's bool: an enum over int8 of FALSE = 0 and TRUE = 1.
+hid_t h5py_bool() {
+  const hid_t type = H5Tenum_create(H5T_STD_I8LE);
+  const std::int8_t no = 0, yes = 1;
+  H5Tenum_insert(type, "FALSE", &no);
+  H5Tenum_insert(type, "TRUE", &yes);
+  return type;
+}
+
+// One CartPole-shaped episode of `steps` steps, terminated on its last; its flags are h5py
+// bools, as Minari writes them, and its group holds one more dataset, of a compound type, that
+// the loader does not read.
+void write_episode(hid_t file, const char* name, hsize_t steps,
+                   Layout layout = Layout::kContiguous) {
   const Id group(H5Gcreate2(file, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
   const std::vector<float> obs(4 * (steps + 1), 0.25f);
   std::vector<std::int64_t> actions(steps, 1);
   const std::vector<double> rewards(steps, 1.0);
   std::vector<std::int8_t> term(steps, 0), trunc(steps, 0);
   term.back() = 1;
-  write(group, "observations", H5T_NATIVE_FLOAT, {steps + 1, 4}, obs.data());
-  write(group, "actions", H5T_NATIVE_INT64, {steps}, actions.data());
-  write(group, "rewards", H5T_NATIVE_DOUBLE, {steps}, rewards.data());
-  write(group, "terminations", H5T_NATIVE_INT8, {steps}, term.data());
-  write(group, "truncations", H5T_NATIVE_INT8, {steps}, trunc.data());
+  write(group, "observations", H5T_NATIVE_FLOAT, {steps + 1, 4}, obs.data(), layout);
+  write(group, "actions", H5T_NATIVE_INT64, {steps}, actions.data(), layout);
+  write(group, "rewards", H5T_NATIVE_DOUBLE, {steps}, rewards.data(), layout);
+  const Id flag(h5py_bool());
+  write(group, "terminations", flag, {steps}, term.data(), layout);
+  write(group, "truncations", flag, {steps}, trunc.data(), layout);
+  struct Info {
+    std::int32_t lives;
+    double score;
+  };
+  const Id info(H5Tcreate(H5T_COMPOUND, sizeof(Info)));
+  H5Tinsert(info, "lives", HOFFSET(Info, lives), H5T_NATIVE_INT32);
+  H5Tinsert(info, "score", HOFFSET(Info, score), H5T_NATIVE_DOUBLE);
+  const std::vector<Info> infos(steps, Info{3, 0.5});
+  write(group, "infos", info, {steps}, infos.data(), layout);
 }
 
 void string_attribute(hid_t object, const char* name, const std::string& value) {
@@ -133,13 +178,9 @@ void integer_attribute(hid_t object, const char* name, std::int64_t value) {
   H5Awrite(attr, H5T_NATIVE_INT64, &value);
 }
 
-// h5py's bool: an enum over int8 of FALSE = 0 and TRUE = 1, as early Minari versions wrote
-// their flatten_observation flag.
+// A bool, as early Minari versions wrote their flatten_observation flag.
 void bool_attribute(hid_t object, const char* name, bool value) {
-  const Id type(H5Tenum_create(H5T_STD_I8LE));
-  const std::int8_t no = 0, yes = 1;
-  H5Tenum_insert(type, "FALSE", &no);
-  H5Tenum_insert(type, "TRUE", &yes);
+  const Id type(h5py_bool());
   const Id scalar(H5Screate(H5S_SCALAR));
   const Id attr(H5Acreate2(object, name, type, scalar, H5P_DEFAULT, H5P_DEFAULT));
   const std::int8_t stored = value ? 1 : 0;
@@ -151,6 +192,8 @@ struct Options {
   int extra_attributes = 0;  // more string attributes, to grow the dense store
   hsize_t user_block = 0;
   bool large_attribute = false;  // one attribute too large for a heap block
+  Layout layout = Layout::kContiguous;
+  bool latest_format = false;  // h5py's libver="latest"
 };
 Options tracking_order(int extra_attributes = 0) {
   Options o;
@@ -169,9 +212,11 @@ fs::path minari04(const std::string& name, const Options& o = {}) {
     H5Pset_attr_creation_order(create, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
   }
   if (o.user_block > 0) H5Pset_userblock(create, o.user_block);
-  const Id file(H5Fcreate(main_file(dir).c_str(), H5F_ACC_TRUNC, create, H5P_DEFAULT));
-  write_episode(file, "episode_0", 2);
-  write_episode(file, "episode_1", 3);
+  const Id access(H5Pcreate(H5P_FILE_ACCESS));
+  if (o.latest_format) H5Pset_libver_bounds(access, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  const Id file(H5Fcreate(main_file(dir).c_str(), H5F_ACC_TRUNC, create, access));
+  write_episode(file, "episode_0", 2, o.layout);
+  write_episode(file, "episode_1", 3, o.layout);
   integer_attribute(file, "total_episodes", 2);
   integer_attribute(file, "total_steps", 5);
   string_attribute(file, "env_spec", R"({"id": "CartPole-v1", "max_episode_steps": 500})");
@@ -624,6 +669,188 @@ TEST(Hdf5ObjectHeaderCheck, FlagsTheEpisodeGroupTheFuzzerFound) {
     EXPECT_EQ(check_attribute_storage(kRegression, at, link.u.address, name), "") << name;
   }
   EXPECT_EQ(check_root(kRegression, at), "");
+}
+
+// The address of the object header the hard link at `path` ("episode_0/terminations") leads
+// to, read from the link as the loader reads it.
+std::uint64_t linked_header(const fs::path& file, const std::string& path) {
+  const Id f(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
+  H5L_info_t link{};
+  if (H5Lget_info(f, path.c_str(), &link, H5P_DEFAULT) < 0 || link.type != H5L_TYPE_HARD) {
+    throw std::runtime_error("no hard link " + path);
+  }
+  return link.u.address;
+}
+
+// A file's bytes and the header of one of its datasets, parsed before it is patched.
+struct Patchable {
+  fs::path file;
+  Hdf5Addressing at;
+  std::string bytes;
+  Header header;
+  Patchable(const fs::path& dir, const std::string& path)
+      : file(main_file(dir)),
+        at(addressing_of(file)),
+        bytes(read_bytes(file)),
+        header(parse_header(bytes, at, linked_header(file, path))) {}
+  const Message& message(unsigned type) const { return find_message(header, type); }
+  std::string index(unsigned type) const { return std::to_string(index_of(header, message(type))); }
+  std::string start() const { return std::to_string(header.start); }
+};
+
+constexpr const char* kDatasets[] = {"observations", "actions",     "rewards",
+                                     "terminations", "truncations", "infos"};
+
+TEST(Hdf5DatasetHeaderCheck, DatasetsAsHdf5WritesThemPassAndLoad) {
+  // Contiguous, chunked (gzip, a fill value, an unlimited first dimension) and compact storage,
+  // in HDF5 1.10's default format (version-1 headers, layout version 3) and its latest
+  // (version-2 headers, layout version 4 and its chunk indexes), as h5py's libver chooses.
+  const std::pair<const char*, Layout> layouts[] = {{"contiguous", Layout::kContiguous},
+                                                    {"chunked", Layout::kChunkedGzip},
+                                                    {"compact", Layout::kCompact}};
+  for (const auto& [label, layout] : layouts) {
+    for (const bool latest : {false, true}) {
+      Options o;
+      o.layout = layout;
+      o.latest_format = latest;
+      const fs::path dir =
+          minari04(std::string("datasets-") + label + (latest ? "-latest" : ""), o);
+      SCOPED_TRACE(dir.string());
+      const fs::path file = main_file(dir);
+      const Hdf5Addressing at = addressing_of(file);
+      for (const std::string episode : {"episode_0", "episode_1"}) {
+        EXPECT_EQ(check_object_header(file, at, linked_header(file, episode), episode), "");
+        for (const char* name : kDatasets) {
+          const std::string path = episode + "/" + name;
+          EXPECT_EQ(check_object_header(file, at, linked_header(file, path), path), "");
+        }
+      }
+      EXPECT_EQ(load_minari(dir).size(), 5);
+    }
+  }
+}
+
+TEST(Hdf5DatasetHeaderCheck, TheDatasetTheFuzzerFoundIsRefusedByName) {
+  // HDF5 1.10.8 crashed (a SEGV in H5T_copy) opening episode_0/terminations: its datatype is a
+  // 6946817-byte enum over a 1-byte integer, and copying the type copies 2 x 6946817 bytes of
+  // member values out of the 2 bytes its decoder allocated for them.
+  const fs::path dir = scratch("fuzzed-enum");
+  fs::copy_file(kRegressions / "dataset-enum-larger-than-its-base.hdf5", main_file(dir));
+  std::ofstream(dir / "data" / "metadata.json")
+      << R"({"total_episodes": null, "total_steps": null, "data_format": "hdf5", )"
+         R"("observation_space": "{\"type\": \"Box\", \"dtype\": \"float32\", \"shape\": [4], )"
+         R"(\"low\": [-4.8, -Infinity, -0.42, -Infinity], \"high\": [4.8, Infinity, 0.42, )"
+         R"(Infinity]}", "action_space": "{\"type\": \"Discrete\", \"dtype\": \"int64\", )"
+         R"(\"start\": 0, \"n\": 2}", "env_spec": null, "dataset_id": "fuzz/cartpole-v0"})";
+  EXPECT_THAT(load_error(dir),
+              AllOf(HasSubstr("main_data.hdf5: episode_0/terminations: its object header (at "
+                              "byte 12032) is damaged: "),
+                    HasSubstr("datatype message 1 holds a 6946817-byte enum over a 1-byte base")));
+}
+
+TEST(Hdf5DatasetHeaderCheck, RefusesAnEnumLargerThanItsBase) {
+  const fs::path dir = minari04("enum-larger");
+  Patchable p(dir, "episode_0/terminations");
+  const Message& type = p.message(0x03);
+  ASSERT_EQ(field(p.bytes, type.data_at, 1) & 0x0f, 8u) << "not an enum";
+  ASSERT_EQ(field(p.bytes, type.data_at + 4, 4), 1u);
+  set_field(p.bytes, type.data_at + 4, 4, 6946817);
+  write_bytes(p.file, p.bytes);
+  EXPECT_THAT(
+      load_error(dir),
+      AllOf(HasSubstr("main_data.hdf5: episode_0/terminations: its object header (at byte " +
+                      p.start() + ") is damaged: datatype message " + p.index(0x03) +
+                      " holds a 6946817-byte enum over a 1-byte base")));
+}
+
+TEST(Hdf5DatasetHeaderCheck, RefusesACompoundMemberPastTheCompound) {
+  // infos: a 16-byte compound of an int32 "lives" at 0 and a double "score" at 8.
+  const fs::path dir = minari04("compound-member");
+  Patchable p(dir, "episode_1/infos");
+  const Message& type = p.message(0x03);
+  ASSERT_EQ(field(p.bytes, type.data_at, 1), 0x16u) << "not a version-1 compound";
+  const std::uint64_t score = p.bytes.find(std::string("score\0", 6), type.data_at);
+  ASSERT_LT(score, type.data_at + type.size);
+  ASSERT_EQ(field(p.bytes, score + 8, 4), 8u);  // its offset, after the name padded to 8
+  set_field(p.bytes, score + 8, 4, 12);
+  write_bytes(p.file, p.bytes);
+  EXPECT_EQ(check_object_header(p.file, p.at, p.header.start - p.at.base, "episode_1/infos"),
+            "episode_1/infos (at byte " + p.start() + ") is damaged: datatype message " +
+                p.index(0x03) +
+                " holds a compound member at offset 12 of 8 bytes, past the compound's 16");
+}
+
+TEST(Hdf5DatasetHeaderCheck, RefusesContiguousDataPastTheFilesEnd) {
+  const fs::path dir = minari04("data-past-end");
+  Patchable p(dir, "episode_0/observations");
+  const Message& layout = p.message(0x08);
+  ASSERT_EQ(field(p.bytes, layout.data_at, 2), 0x0103u) << "not a version-3 contiguous layout";
+  const std::uint64_t file_bytes = p.bytes.size();
+  set_field(p.bytes, layout.data_at + 2, p.at.address_bytes, file_bytes - 8);
+  write_bytes(p.file, p.bytes);
+  EXPECT_THAT(load_error(dir),
+              HasSubstr("episode_0/observations: its object header (at byte " + p.start() +
+                        ") is damaged: layout message " + p.index(0x08) +
+                        " places 48 bytes of data at byte " + std::to_string(file_bytes - 8) +
+                        ", past the file's end (" + std::to_string(file_bytes) + " bytes)"));
+}
+
+TEST(Hdf5DatasetHeaderCheck, RefusesADataspaceOfMoreThan32Dimensions) {
+  const fs::path dir = minari04("rank-33");
+  Patchable p(dir, "episode_0/actions");
+  const Message& space = p.message(0x01);
+  ASSERT_EQ(field(p.bytes, space.data_at + 1, 1), 1u);
+  set_field(p.bytes, space.data_at + 1, 1, 33);
+  write_bytes(p.file, p.bytes);
+  EXPECT_THAT(load_error(dir), HasSubstr("episode_0/actions: its object header (at byte " +
+                                         p.start() + ") is damaged: dataspace message " +
+                                         p.index(0x01) + " is of 33 dimensions (at most 32)"));
+}
+
+TEST(Hdf5DatasetHeaderCheck, RefusesStorageThatDisagreesWithTheDataspaceOrDatatype) {
+  // Each patch on a fresh file: chunks of another rank than the dataspace's, a fill value of
+  // another size than the datatype's, compact data short of the values.
+  Options chunked;
+  chunked.layout = Layout::kChunkedGzip;
+  {
+    const fs::path dir = minari04("chunk-rank", chunked);
+    Patchable p(dir, "episode_0/observations");
+    const Message& layout = p.message(0x08);
+    ASSERT_EQ(field(p.bytes, layout.data_at, 3), 0x030203u) << "not a 2-d chunked layout";
+    set_field(p.bytes, layout.data_at + 2, 1, 2);
+    write_bytes(p.file, p.bytes);
+    EXPECT_THAT(load_error(dir),
+                HasSubstr("episode_0/observations: its object header (at byte " + p.start() +
+                          ") is damaged: layout message " + p.index(0x08) +
+                          " gives chunks 1 dimensions; the dataspace has 2"));
+  }
+  {
+    const fs::path dir = minari04("fill-size", chunked);
+    Patchable p(dir, "episode_0/rewards");
+    const Message& fill = p.message(0x05);
+    ASSERT_EQ(field(p.bytes, fill.data_at, 1), 2u);
+    ASSERT_EQ(field(p.bytes, fill.data_at + 4, 4), 8u);
+    set_field(p.bytes, fill.data_at + 4, 4, 4);
+    write_bytes(p.file, p.bytes);
+    EXPECT_THAT(load_error(dir),
+                HasSubstr("episode_0/rewards: its object header (at byte " + p.start() +
+                          ") is damaged: fill value message " + p.index(0x05) +
+                          " holds a 4-byte fill value for values of 8 bytes"));
+  }
+  {
+    Options compact;
+    compact.layout = Layout::kCompact;
+    const fs::path dir = minari04("compact-short", compact);
+    Patchable p(dir, "episode_0/actions");
+    const Message& layout = p.message(0x08);
+    ASSERT_EQ(field(p.bytes, layout.data_at, 4), 0x00100003u) << "not 16 bytes of compact data";
+    set_field(p.bytes, layout.data_at + 2, 2, 8);
+    write_bytes(p.file, p.bytes);
+    EXPECT_THAT(load_error(dir),
+                HasSubstr("episode_0/actions: its object header (at byte " + p.start() +
+                          ") is damaged: layout message " + p.index(0x08) +
+                          " holds 8 bytes of compact data; its 2 values of 8 bytes take 16"));
+  }
 }
 
 }  // namespace
