@@ -67,4 +67,18 @@ std::string check_attribute_storage(const std::filesystem::path& file, const Hdf
 std::string check_object_header(const std::filesystem::path& file, const Hdf5Addressing& at,
                                 std::uint64_t address, const std::string& header_name);
 
+// "" when listing the group whose header is at `address` (from the base) keeps HDF5 1.10's
+// decoding within the bytes it reads; otherwise what is wrong, beginning with `group_name`
+// ("the root group"). The header is checked as by check_object_header; an old-style group's
+// links, which its symbol table message leads to, are walked as listing them does: the
+// version-1 B-tree (each node's signature, type, level and entry count within what a node
+// holds, its keys inside the local heap, its siblings and children inside the file, no node
+// reached twice, depth and node count bounded), each symbol table node (signature, version,
+// symbol count, entries naming a NUL-terminated name in the local heap and an object inside
+// the file) and the local heap itself (signature, version, data segment and free list within
+// the file). A new-style group's links (link messages, or a fractal heap a link info message
+// names) are not walked beyond its header's messages.
+std::string check_group_symbol_table(const std::filesystem::path& file, const Hdf5Addressing& at,
+                                     std::uint64_t address, const std::string& group_name);
+
 }  // namespace gladius::data_detail

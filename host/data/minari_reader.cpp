@@ -331,10 +331,22 @@ std::optional<std::int64_t> episode_index(const std::string& name) {
 }
 
 // Root links named episode_<i>, in numeric order: HDF5 lists links by name, which would put
-// episode_10 before episode_2.
-std::vector<std::pair<std::int64_t, std::string>> list_episodes(hid_t file,
-                                                                const std::string& file_label,
-                                                                std::uintmax_t file_bytes) {
+// episode_10 before episode_2. Listing an old-style root group (a symbol table, as HDF5's
+// default format writes it) walks its B-tree, symbol table nodes and local heap, which HDF5
+// 1.10.8 trusts as far as reading through a null buffer (fuzz/regressions/fuzz_minari_reader/
+// root-symbol-table-sibling-past-the-files-end.hdf5): the root group's header and what it
+// leads to are checked from the file's bytes first.
+std::vector<std::pair<std::int64_t, std::string>> list_episodes(
+    hid_t file, const fs::path& path, const std::string& file_label,
+    const data_detail::Hdf5Addressing& addressing) {
+  const std::uintmax_t file_bytes = addressing.file_bytes;
+  std::uint64_t root_header = 0;
+  std::string problem = data_detail::find_root_object_header(path, addressing, root_header);
+  if (problem.empty()) {
+    problem =
+        data_detail::check_group_symbol_table(path, addressing, root_header, "the root group");
+  }
+  if (!problem.empty()) fail(file_label, "", problem);
   H5G_info_t info;
   if (H5Gget_info(file, &info) < 0) fail(file_label, "", "its root group cannot be listed");
   std::vector<std::pair<std::int64_t, std::string>> episodes;
@@ -787,7 +799,7 @@ Dataset load_minari_checked(const fs::path& path, MinariMetadata* metadata) {
   const int num_actions =
       data_detail::parse_discrete_space(raw.action_space, raw.origin + ": action_space");
 
-  const auto names = list_episodes(file.get(), file_label, file_bytes);
+  const auto names = list_episodes(file.get(), where.hdf5, file_label, addressing);
   if (names.empty()) {
     fail(file_label, "", "holds no episodes (no episode_<i> groups); there is nothing to train on");
   }

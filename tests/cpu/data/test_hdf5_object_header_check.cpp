@@ -853,5 +853,109 @@ TEST(Hdf5DatasetHeaderCheck, RefusesStorageThatDisagreesWithTheDataspaceOrDataty
   }
 }
 
+// The root group's symbol table, as HDF5's default format writes it: the B-tree and local heap
+// its symbol table message names, and the symbol table node the B-tree's first child is.
+struct SymbolTable {
+  fs::path dir, file;
+  Hdf5Addressing at;
+  std::string bytes;
+  std::uint64_t btree = 0, heap_data = 0, heap_bytes = 0, first_child = 0;
+
+  explicit SymbolTable(const std::string& name) : dir(minari04(name)), file(main_file(dir)) {
+    at = addressing_of(file);
+    bytes = read_bytes(file);
+    const Header h = parse_header(bytes, at, root_address(file, at));
+    const Message& table = find_message(h, 0x11);
+    btree = at.base + field(bytes, table.data_at, at.address_bytes);
+    const std::uint64_t heap =
+        at.base + field(bytes, table.data_at + at.address_bytes, at.address_bytes);
+    if (bytes.compare(btree, 4, "TREE") != 0 || bytes.compare(heap, 4, "HEAP") != 0) {
+      throw std::runtime_error("the root group's symbol table was not found");
+    }
+    heap_bytes = field(bytes, heap + 8, at.length_bytes);
+    heap_data = at.base + field(bytes, heap + 8 + 2 * at.length_bytes, at.address_bytes);
+    first_child = at.base + field(bytes, child_at(0), at.address_bytes);
+  }
+  std::uint64_t entries_at() const { return btree + 6; }
+  // A key, then a child, for each entry.
+  std::uint64_t child_at(std::uint64_t i) const {
+    return btree + 8 + 2 * at.address_bytes + (i + 1) * at.length_bytes + i * at.address_bytes;
+  }
+  std::uint64_t name_offset_at(std::uint64_t entry) const {
+    return first_child + 8 + entry * (at.length_bytes + at.address_bytes + 24);
+  }
+  void save() const { write_bytes(file, bytes); }
+};
+
+TEST(Hdf5SymbolTableCheck, AnOldStyleRootGroupPassesAndLoads) {
+  SymbolTable t("symbol-table-valid");
+  EXPECT_EQ(field(t.bytes, t.entries_at(), 2), 1u);
+  EXPECT_EQ(t.bytes.compare(t.first_child, 4, "SNOD"), 0);
+  EXPECT_EQ(data_detail::check_group_symbol_table(t.file, t.at, root_address(t.file, t.at),
+                                                  "the root group"),
+            "");
+  EXPECT_EQ(load_minari(t.dir).size(), 5);
+}
+
+TEST(Hdf5SymbolTableCheck, RefusesABtreeNodeOfMoreEntriesThanANodeHolds) {
+  SymbolTable t("symbol-table-entries");
+  set_field(t.bytes, t.entries_at(), 2, 33);  // the default group internal node K is 16
+  t.save();
+  EXPECT_THAT(
+      load_error(t.dir),
+      HasSubstr("main_data.hdf5: the root group's symbol table is damaged: B-tree node at "
+                "byte " +
+                std::to_string(t.btree) + " claims 33 entries where a node holds at most 32"));
+}
+
+TEST(Hdf5SymbolTableCheck, RefusesAChildPastTheFilesEnd) {
+  SymbolTable t("symbol-table-child");
+  const std::uint64_t past = t.bytes.size() + 4096;
+  set_field(t.bytes, t.child_at(0), t.at.address_bytes, past - t.at.base);
+  t.save();
+  EXPECT_THAT(load_error(t.dir),
+              HasSubstr("the root group's symbol table is damaged: B-tree node at byte " +
+                        std::to_string(t.btree) + "'s child 0 is at byte " + std::to_string(past) +
+                        ", past the end of the file"));
+}
+
+TEST(Hdf5SymbolTableCheck, RefusesASymbolTableNodeWithoutItsSignature) {
+  SymbolTable t("symbol-table-signature");
+  t.bytes.replace(t.first_child, 4, "SNOX");
+  t.save();
+  EXPECT_THAT(load_error(t.dir),
+              HasSubstr("the root group's symbol table is damaged: symbol table node at byte " +
+                        std::to_string(t.first_child) + " has signature \"SNOX\", not \"SNOD\""));
+}
+
+TEST(Hdf5SymbolTableCheck, RefusesANameOffsetPastTheLocalHeap) {
+  SymbolTable t("symbol-table-name");
+  const std::uint64_t offset = t.heap_bytes + 8;
+  set_field(t.bytes, t.name_offset_at(1), t.at.length_bytes, offset);
+  t.save();
+  EXPECT_THAT(load_error(t.dir),
+              HasSubstr("the root group's symbol table is damaged: symbol table node at byte " +
+                        std::to_string(t.first_child) + "'s entry 1 names a link by offset " +
+                        std::to_string(offset) + " into the local heap, past its " +
+                        std::to_string(t.heap_bytes) + "-byte data segment"));
+}
+
+TEST(Hdf5SymbolTableCheck, TheRootGroupTheFuzzerFoundIsRefusedByName) {
+  // HDF5 1.10.8 crashed (a SEGV in H5F__accum_read under H5G__node_sumup) counting the root
+  // group's links: its B-tree node's left sibling is overwritten with bytes of a superblock,
+  // an address far past the file's end.
+  const fs::path dir = scratch("fuzzed-symbol-table");
+  fs::copy_file(kRegressions / "root-symbol-table-sibling-past-the-files-end.hdf5", main_file(dir));
+  std::ofstream(dir / "data" / "metadata.json")
+      << R"({"total_episodes": null, "total_steps": null, "data_format": "hdf5", )"
+         R"("observation_space": "{\"type\": \"Box\", \"dtype\": \"float32\", \"shape\": [4], )"
+         R"(\"low\": [-4.8, -Infinity, -0.42, -Infinity], \"high\": [4.8, Infinity, 0.42, )"
+         R"(Infinity]}", "action_space": "{\"type\": \"Discrete\", \"dtype\": \"int64\", )"
+         R"(\"start\": 0, \"n\": 2}", "env_spec": null, "dataset_id": "fuzz/cartpole-v0"})";
+  EXPECT_THAT(load_error(dir),
+              HasSubstr("main_data.hdf5: the root group's symbol table is damaged: B-tree node "
+                        "at byte 136's left sibling is at byte "));
+}
+
 }  // namespace
 }  // namespace gladius
