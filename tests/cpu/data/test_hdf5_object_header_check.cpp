@@ -24,6 +24,7 @@
 
 #include "gladius/dataset.hpp"
 #include "host/data/hdf5_object_header_check.hpp"
+#include "tests/cpu/data/hdf5_test_id.hpp"
 
 namespace gladius {
 namespace {
@@ -65,40 +66,7 @@ fs::path main_file(const fs::path& dir) {
   return dir / "data" / "main_data.hdf5";
 }
 
-// Closes an HDF5 id at scope exit.
-struct Id {
-  hid_t id;
-  explicit Id(hid_t i) : id(i) {
-    if (id < 0) throw std::runtime_error("HDF5 call failed while writing a test file");
-  }
-  ~Id() {
-    switch (H5Iget_type(id)) {
-      case H5I_FILE:
-        H5Fclose(id);
-        break;
-      case H5I_GROUP:
-        H5Gclose(id);
-        break;
-      case H5I_DATASET:
-        H5Dclose(id);
-        break;
-      case H5I_DATATYPE:
-        H5Tclose(id);
-        break;
-      case H5I_DATASPACE:
-        H5Sclose(id);
-        break;
-      case H5I_ATTR:
-        H5Aclose(id);
-        break;
-      default:
-        H5Pclose(id);
-    }
-  }
-  Id(const Id&) = delete;
-  Id& operator=(const Id&) = delete;
-  operator hid_t() const { return id; }
-};
+using Id = test::Hdf5Id;
 
 // How the episodes' datasets are stored: HDF5's default (contiguous), as h5py writes them
 // given chunks and compression (chunked in rows of 2, gzip, a fill value, rows unlimited), or

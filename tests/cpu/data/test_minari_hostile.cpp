@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "gladius/dataset.hpp"
+#include "tests/cpu/data/hdf5_test_id.hpp"
 
 namespace gladius {
 namespace {
@@ -63,40 +64,7 @@ fs::path scratch(const std::string& name) {
   return dir;
 }
 
-// Closes an HDF5 id at scope exit (the test's own, independent of the library's).
-struct Id {
-  hid_t id;
-  explicit Id(hid_t i) : id(i) {
-    if (id < 0) throw std::runtime_error("HDF5 call failed while writing a test file");
-  }
-  ~Id() {
-    switch (H5Iget_type(id)) {
-      case H5I_FILE:
-        H5Fclose(id);
-        break;
-      case H5I_GROUP:
-        H5Gclose(id);
-        break;
-      case H5I_DATASET:
-        H5Dclose(id);
-        break;
-      case H5I_DATATYPE:
-        H5Tclose(id);
-        break;
-      case H5I_DATASPACE:
-        H5Sclose(id);
-        break;
-      case H5I_ATTR:
-        H5Aclose(id);
-        break;
-      default:
-        H5Pclose(id);
-    }
-  }
-  Id(const Id&) = delete;
-  Id& operator=(const Id&) = delete;
-  operator hid_t() const { return id; }
-};
+using Id = test::Hdf5Id;
 
 void write(hid_t group, const char* name, hid_t file_type, hid_t memory_type,
            std::vector<hsize_t> dims, const void* data, hid_t create = H5P_DEFAULT) {
