@@ -698,18 +698,25 @@ TEST(Hdf5DatasetHeaderCheck, DatasetsAsHdf5WritesThemPassAndLoad) {
   }
 }
 
-TEST(Hdf5DatasetHeaderCheck, TheDatasetTheFuzzerFoundIsRefusedByName) {
-  // HDF5 1.10.8 crashed (a SEGV in H5T_copy) opening episode_0/terminations: its datatype is a
-  // 6946817-byte enum over a 1-byte integer, and copying the type copies 2 x 6946817 bytes of
-  // member values out of the 2 bytes its decoder allocated for them.
-  const fs::path dir = scratch("fuzzed-enum");
-  fs::copy_file(kRegressions / "dataset-enum-larger-than-its-base.hdf5", main_file(dir));
+// A Minari 0.5 dataset folder around the fuzzer's input `file` (kept under kRegressions), with
+// the CartPole metadata.json the fuzz target loads it beside.
+fs::path fuzzed_dataset(const std::string& name, const std::string& file) {
+  const fs::path dir = scratch(name);
+  fs::copy_file(kRegressions / file, main_file(dir));
   std::ofstream(dir / "data" / "metadata.json")
       << R"({"total_episodes": null, "total_steps": null, "data_format": "hdf5", )"
          R"("observation_space": "{\"type\": \"Box\", \"dtype\": \"float32\", \"shape\": [4], )"
          R"(\"low\": [-4.8, -Infinity, -0.42, -Infinity], \"high\": [4.8, Infinity, 0.42, )"
          R"(Infinity]}", "action_space": "{\"type\": \"Discrete\", \"dtype\": \"int64\", )"
          R"(\"start\": 0, \"n\": 2}", "env_spec": null, "dataset_id": "fuzz/cartpole-v0"})";
+  return dir;
+}
+
+TEST(Hdf5DatasetHeaderCheck, TheDatasetTheFuzzerFoundIsRefusedByName) {
+  // HDF5 1.10.8 crashed (a SEGV in H5T_copy) opening episode_0/terminations: its datatype is a
+  // 6946817-byte enum over a 1-byte integer, and copying the type copies 2 x 6946817 bytes of
+  // member values out of the 2 bytes its decoder allocated for them.
+  const fs::path dir = fuzzed_dataset("fuzzed-enum", "dataset-enum-larger-than-its-base.hdf5");
   EXPECT_THAT(load_error(dir),
               AllOf(HasSubstr("main_data.hdf5: episode_0/terminations: its object header (at "
                               "byte 12032) is damaged: "),
@@ -912,14 +919,8 @@ TEST(Hdf5SymbolTableCheck, TheRootGroupTheFuzzerFoundIsRefusedByName) {
   // HDF5 1.10.8 crashed (a SEGV in H5F__accum_read under H5G__node_sumup) counting the root
   // group's links: its B-tree node's left sibling is overwritten with bytes of a superblock,
   // an address far past the file's end.
-  const fs::path dir = scratch("fuzzed-symbol-table");
-  fs::copy_file(kRegressions / "root-symbol-table-sibling-past-the-files-end.hdf5", main_file(dir));
-  std::ofstream(dir / "data" / "metadata.json")
-      << R"({"total_episodes": null, "total_steps": null, "data_format": "hdf5", )"
-         R"("observation_space": "{\"type\": \"Box\", \"dtype\": \"float32\", \"shape\": [4], )"
-         R"(\"low\": [-4.8, -Infinity, -0.42, -Infinity], \"high\": [4.8, Infinity, 0.42, )"
-         R"(Infinity]}", "action_space": "{\"type\": \"Discrete\", \"dtype\": \"int64\", )"
-         R"(\"start\": 0, \"n\": 2}", "env_spec": null, "dataset_id": "fuzz/cartpole-v0"})";
+  const fs::path dir =
+      fuzzed_dataset("fuzzed-symbol-table", "root-symbol-table-sibling-past-the-files-end.hdf5");
   EXPECT_THAT(load_error(dir),
               HasSubstr("main_data.hdf5: the root group's symbol table is damaged: B-tree node "
                         "at byte 136's left sibling is at byte "));
