@@ -1,8 +1,15 @@
 set(gladius_data_sources
   data/dataset.cpp
+  data/hdf5_attribute_message.cpp
+  data/hdf5_bytes.cpp
+  data/hdf5_dataset_messages.cpp
+  data/hdf5_datatype_dataspace.cpp
+  data/hdf5_dense_attributes.cpp
   data/hdf5_exit.cpp
   data/hdf5_global_heap.cpp
+  data/hdf5_group_symbol_table.cpp
   data/hdf5_object_header_check.cpp
+  data/hdf5_object_header_walk.cpp
   data/hdf5_types.cpp
   data/hdf5_vlen_reference.cpp
   data/hdf5_storage.cpp
