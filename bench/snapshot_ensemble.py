@@ -8,7 +8,8 @@ returns, and the share of steps at which the filter changed the greedy action.
         --behavior RUN/checkpoint-30000.gckpt [--replica 1] [--tau 0.3] [--episodes 100] [--seed 1000]
 
 One checkpoint for both reproduces `gladius eval --support-filter TAU` on the same seeds. Needs
-the gladius Python package (with gymnasium) and numpy. Episode k starts from reset(seed + k).
+the gladius Python package (with gymnasium), numpy and h5py (for support_filter.py, whose
+admission rule it shares). Episode k starts from reset(seed + k).
 """
 import argparse
 import json
@@ -16,6 +17,7 @@ import json
 import numpy as np
 
 import gladius
+from support_filter import filtered_actions
 
 
 def forward(layers, x):
@@ -52,10 +54,10 @@ def main():
         while not done:
             x = np.asarray(obs, dtype=np.float32)[None, :]
             q = np.mean([forward(net, x)[0] for net in q_nets], axis=0)
-            logits = forward(beh_net, x)[0]
-            admitted = np.exp(logits - logits.max()) >= a.tau
-            action = int(np.argmax(np.where(admitted, q, -np.inf)))
-            changed += action != int(np.argmax(q))
+            logits = forward(beh_net, x)
+            chosen, differs = filtered_actions(q[None, :], np.exp(logits - logits.max()), a.tau)
+            action = int(chosen[0])
+            changed += int(differs[0])
             steps += 1
             obs, reward, terminated, truncated, _ = env.step(action)
             total += reward
