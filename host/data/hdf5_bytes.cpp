@@ -23,12 +23,6 @@ std::string str(std::uint64_t v) {
   return std::to_string(v);
 }
 
-std::uint64_t little_endian(const unsigned char* p, std::size_t bytes) {
-  std::uint64_t v = 0;
-  for (std::size_t i = bytes; i-- > 0;) v = (v << 8) | p[i];
-  return v;
-}
-
 std::uint64_t checked_add(std::uint64_t a, std::uint64_t b, const std::string& what) {
   std::uint64_t out = 0;
   if (__builtin_add_overflow(a, b, &out)) damaged(what + " lies beyond any file's addresses");

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "host/data/hdf5_object_header_check.hpp"
+#include "host/data/little_endian.hpp"
 
 namespace gladius::data_detail {
 
@@ -31,8 +32,6 @@ struct Refusal {
                                   const char* known);
 
 std::string str(std::uint64_t v);
-
-std::uint64_t little_endian(const unsigned char* p, std::size_t bytes);
 
 std::uint64_t checked_add(std::uint64_t a, std::uint64_t b, const std::string& what);
 

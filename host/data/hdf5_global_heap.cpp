@@ -8,6 +8,8 @@
 #include <string_view>
 #include <vector>
 
+#include "host/data/little_endian.hpp"
+
 namespace gladius::data_detail {
 namespace {
 
@@ -17,12 +19,6 @@ namespace {
 // Sizes take the file's "size of lengths" bytes.
 constexpr std::string_view kSignature = "GCOL";
 constexpr std::uint64_t kMinCollectionBytes = 4096;
-
-std::uint64_t little_endian(const unsigned char* p, std::size_t bytes) {
-  std::uint64_t v = 0;
-  for (std::size_t i = bytes; i-- > 0;) v = (v << 8) | p[i];
-  return v;
-}
 
 std::vector<std::uint64_t> find_signatures(std::ifstream& in) {
   constexpr std::size_t kBlock = std::size_t{1} << 20;

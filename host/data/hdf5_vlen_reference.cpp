@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "host/data/hdf5_handle.hpp"
+#include "host/data/little_endian.hpp"
 
 namespace gladius::data_detail {
 namespace {
@@ -21,12 +22,6 @@ herr_t keep_stored_bytes(hid_t source, hid_t destination, H5T_cdata_t* data, siz
     data->need_bkg = H5T_BKG_NO;
   }
   return 0;
-}
-
-std::uint64_t little_endian(const unsigned char* p, std::size_t bytes) {
-  std::uint64_t v = 0;
-  for (std::size_t i = bytes; i-- > 0;) v = (v << 8) | p[i];
-  return v;
 }
 
 }  // namespace
