@@ -153,6 +153,13 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
     }
     c.average_window = *o.average_window;
   }
+  if (o.mc_warm_start) {
+    if (algo != Algo::kOffGladius) {
+      throw std::invalid_argument(
+          "--mc-warm-start is an Off-GLADIUS option; it needs --algo off-gladius");
+    }
+    c.mc_warm_start = *o.mc_warm_start;
+  }
   if (o.schedule == "constant") c.schedule = StepSchedule::kConstant;
   if (o.schedule == "inverse_time") c.schedule = StepSchedule::kInverseTime;
 
@@ -874,6 +881,9 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
                  "probability (0: off, the paper; list: grid)");
   add_number_option(&cmd, "--average-window", o.average_window,
                     "Iterations per window of --average-q (default 1000)");
+  add_number_option(&cmd, "--mc-warm-start", o.mc_warm_start,
+                    "Iterations at the start that regress Q on the dataset's discounted "
+                    "return-to-go instead of the Bellman target (default 0: none)");
   add_number_option(&cmd, "--seed", o.seed, "Seed (first seed with --seeds)");
   add_number_option(&cmd, "--seeds", o.seeds, "Train this many seeds at once as replicas");
   add_number_option(&cmd, "--log-every", o.log_every, "Iterations between metric reads");

@@ -45,6 +45,7 @@ nlohmann::json config_to_json(const OffGladiusConfig& c) {
   j["schedule"] = c.schedule == StepSchedule::kInverseTime ? "inverse_time" : "constant";
   j["schedule_c2"] = float_json(c.schedule_c2);
   j["average_window"] = c.average_window;
+  j["mc_warm_start"] = c.mc_warm_start;
   return j;
 }
 
@@ -118,6 +119,12 @@ OffGladiusConfig config_from_json(const nlohmann::json& j) {
   if (j.is_object() && j.contains("average_window")) {
     c.average_window =
         json_integer<std::int64_t>(j, "average_window", std::numeric_limits<std::int64_t>::min(),
+                                   std::numeric_limits<std::int64_t>::max());
+  }
+  // So did the return-to-go warm start: a record without it had none.
+  if (j.is_object() && j.contains("mc_warm_start")) {
+    c.mc_warm_start =
+        json_integer<std::int64_t>(j, "mc_warm_start", std::numeric_limits<std::int64_t>::min(),
                                    std::numeric_limits<std::int64_t>::max());
   }
   return c;

@@ -30,6 +30,8 @@ void OffGladiusConfig::validate() const {
         "a non-negative offset");
   check(average_window >= 1 && average_window <= kMaxIterations, "average_window",
         str(average_window), "a positive window of at most " + str(kMaxIterations) + " iterations");
+  check(mc_warm_start >= 0 && mc_warm_start <= kMaxIterations, "mc_warm_start", str(mc_warm_start),
+        "0 (off) or a number of iterations of at most " + str(kMaxIterations));
   for (std::size_t i = 0; i < replicas.size(); ++i) {
     const ReplicaConfig& r = replicas[i];
     const std::string prefix = replicas.size() == 1 ? "" : "replica[" + str(i) + "].";
@@ -118,6 +120,10 @@ const TomlKey<OffGladiusConfig> kConfigKeys[] = {
     {"average_window",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
        c.average_window = t.integer<std::int64_t>(k, 1, kInt64Max);
+     }},
+    {"mc_warm_start",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.mc_warm_start = t.integer<std::int64_t>(k, 0, kInt64Max);
      }},
     {"adam_beta1",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.adam.beta1 = t.real(k); }},

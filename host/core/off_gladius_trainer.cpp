@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "gladius/off_gladius_trainer.hpp"
+#include "gladius/return_to_go.hpp"
 
 #include "host/core/trainer_support.hpp"
 
@@ -37,6 +38,10 @@ bool filters_actions(const OffGladiusConfig& config) {
 
 struct OffGladiusTrainer::Buffers {
   DeviceDataset data;  // resident on the backend
+  // With mc_warm_start: the dataset's discounted return-to-go, and the view of `data` whose
+  // rewards are it (what the warm-start iterations sample).
+  DeviceArray<float> return_to_go;
+  DatasetView warm_view;
   // Per-replica settings.
   DeviceArray<float> lambda;
   DeviceArray<DescentShape> descent_shape;
@@ -80,6 +85,13 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
   }
   Buffers& b = *buffers_;
   b.data = upload_training_dataset(backend_, data);
+  if (config_.mc_warm_start > 0) {
+    const std::vector<float> g = discounted_return_to_go(data, config_.gamma);
+    b.return_to_go = backend_.allocate_array<float>(g.size());
+    upload(backend_, b.return_to_go, g);
+    b.warm_view = b.data.view;
+    b.warm_view.reward = b.return_to_go.data();
+  }
   const int R = replicas();
   const std::size_t B = static_cast<std::size_t>(config_.batch);
   const std::size_t A = static_cast<std::size_t>(num_actions_);
@@ -145,7 +157,8 @@ OffGladiusTrainer::~OffGladiusTrainer() = default;
 
 void OffGladiusTrainer::sample_batches() {
   Buffers& b = *buffers_;
-  b.batches.sample(backend_, b.data.view, b.sampler_seeds.data(), iteration_counter(), 0);
+  b.batches.sample(backend_, warm_phase_ ? b.warm_view : b.data.view, b.sampler_seeds.data(),
+                   iteration_counter(), 0);
   // Q is frozen during the xi steps: V(s') of all of them needs one forward, on the s' rows of
   // streams 0 .. xi_steps - 1, which follow one another (SampleArgs layout).
   const int K = config_.xi_steps, B = config_.batch;
@@ -191,7 +204,10 @@ void OffGladiusTrainer::descent_step() {
   descent.replicas = R;
   descent.batch = B;
   descent.actions = num_actions_;
-  descent.gamma = config_.gamma;
+  // The warm start's target is the sampled return-to-go alone: with gamma 0 the row loss is
+  // rho(G - Q(s)[a]), the bias correction (gamma^2 times) vanishes and so does every gradient
+  // through Q(s').
+  descent.gamma = warm_phase_ ? 0.0f : config_.gamma;
   descent.lambda = b.lambda.data();
   descent.shape = b.descent_shape.data();
   descent.q = b.q_out.data();
@@ -239,13 +255,29 @@ void OffGladiusTrainer::iteration_body() {
 }
 
 void OffGladiusTrainer::train(std::int64_t n) {
+  if (n <= 0) return;
+  // The warm start is the iterations before mc_warm_start, counted from the run's start, so a
+  // run resumed inside it finishes it where an uninterrupted one does.
+  const std::int64_t warm =
+      std::min(n, std::max<std::int64_t>(0, config_.mc_warm_start - iteration()));
+  if (warm > 0) {
+    warm_phase_ = true;
+    run_iterations(warm, "mc_warm_start");
+    warm_phase_ = false;
+  }
+  run_iterations(n - warm, {});
+}
+
+void OffGladiusTrainer::run_iterations(std::int64_t n, std::string_view phase) {
+  if (n <= 0) return;
   if (!q_sum_) {
-    repeat_iterations(n);
+    repeat_iterations(n, phase);
     return;
   }
   // The windows are aligned to multiples of average_window, so a resumed run (whose sum the
   // checkpoint holds) closes them where an uninterrupted one does.
-  repeat_in_periods(n, config_.average_window, [this] { close_average_window(); });
+  repeat_in_periods(
+      n, config_.average_window, [this] { close_average_window(); }, phase);
   const std::size_t stride = q_.stride();
   for (int r = 0; r < replicas(); ++r) {
     if (config_.replicas[r].average_q) continue;

@@ -34,15 +34,17 @@ void Trainer::train(std::int64_t n) {
   repeat_iterations(n);
 }
 
-void Trainer::repeat_iterations(std::int64_t n) {
+void Trainer::repeat_iterations(std::int64_t n, std::string_view phase) {
   if (n <= 0) return;
+  const std::string key = phase.empty() ? graph_key_ : graph_key_ + "/" + std::string(phase);
   backend_.repeat(
-      graph_key_, [this] { iteration_body(); }, n);
+      key, [this] { iteration_body(); }, n);
   iteration_ += n;
 }
 
 void Trainer::repeat_in_periods(std::int64_t n, std::int64_t period,
-                                const std::function<void()>& at_period_end) {
+                                const std::function<void()>& at_period_end,
+                                std::string_view phase) {
   // The configs refuse a period below 1; this keeps the modulo below defined for any caller.
   if (period < 1) {
     throw std::invalid_argument("repeat_in_periods needs a period of at least 1 (got " +
@@ -50,7 +52,7 @@ void Trainer::repeat_in_periods(std::int64_t n, std::int64_t period,
   }
   while (n > 0) {
     const std::int64_t chunk = std::min(n, period - iteration_ % period);
-    repeat_iterations(chunk);
+    repeat_iterations(chunk, phase);
     n -= chunk;
     if (iteration_ % period == 0) at_period_end();
   }

@@ -17,4 +17,5 @@ set(gladius_data_sources
   data/minari_reader.cpp
   data/minari_spaces.cpp
   data/minari_writer.cpp
+  data/return_to_go.cpp
 )

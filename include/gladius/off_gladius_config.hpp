@@ -24,6 +24,11 @@ struct OffGladiusConfig : TrainerConfig {
   // Iterations per window of the iterate average of replicas with average_q: the acting network
   // becomes the mean of Q after each of a window's iterations when the window ends.
   std::int64_t average_window = 1000;
+  // Iterations at the start of the run whose descent step regresses Q(s, a) on the dataset's
+  // discounted return-to-go instead of the soft Bellman target (docs/DESIGN.md section 12.7):
+  // Q starts its Bellman descent from the behaviour's values, level and shape, rather than from
+  // a constant. The xi steps run as usual, so xi follows Q. 0 (the paper): no warm start.
+  std::int64_t mc_warm_start = 0;
 
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
@@ -36,7 +41,7 @@ struct OffGladiusConfig : TrainerConfig {
 
 // Reads a TOML config: top-level keys gamma, batch, xi_steps, iterations, hidden (array, []
 // for linear), init_gain, log_every, schedule ("constant" | "inverse_time"), schedule_c2,
-// average_window,
+// average_window, mc_warm_start,
 // adam_beta1, adam_beta2, adam_eps, and either scalars seed, lr_q, lr_xi, lambda for one
 // replica or [[replica]] tables with those keys. Unknown keys, values of the wrong type, integers
 // that do not fit their field and nesting deeper than a config needs are errors naming the file

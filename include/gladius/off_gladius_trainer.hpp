@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "gladius/backend.hpp"
@@ -33,8 +34,9 @@ class OffGladiusTrainer final : public Trainer {
   // The behaviour network, or null when no replica filters its actions.
   const Network* behavior() const { return behavior_.get(); }
 
-  // Runs n iterations; with iterate averaging, closes every averaging window it reaches and
-  // leaves the acting network of each replica that does not average equal to its Q.
+  // Runs n iterations, those before config().mc_warm_start as warm-start iterations; with
+  // iterate averaging, closes every averaging window it reaches and leaves the acting network
+  // of each replica that does not average equal to its Q.
   void train(std::int64_t n) override;
 
   // Gradient norms of the last Q and xi updates and greedy-action shares on `probe_obs`.
@@ -54,6 +56,8 @@ class OffGladiusTrainer final : public Trainer {
   void descent_step();
   // One cross-entropy step of the behaviour network on the descent batch's (s, a).
   void behavior_step();
+  // train()'s iterations of one phase (the warm start or the Bellman descent).
+  void run_iterations(std::int64_t n, std::string_view phase);
   // The acting network of every averaging replica becomes its window's mean; the sum restarts.
   void close_average_window();
 
@@ -67,6 +71,9 @@ class OffGladiusTrainer final : public Trainer {
   // sampled batches and nothing of Q or xi, so Q and xi train exactly as without it.
   std::unique_ptr<Network> behavior_;
   std::unique_ptr<Buffers> buffers_;
+  // True while train() runs warm-start iterations: the body then samples the return-to-go as
+  // rewards and descends with gamma 0 (captured as its own graph on CUDA).
+  bool warm_phase_ = false;
 };
 
 }  // namespace gladius

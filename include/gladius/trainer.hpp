@@ -126,12 +126,14 @@ class Trainer {
   Trainer(Backend& backend, Algo algo, int replicas, int num_counters);
   // One iteration, in backend operations only (it is captured as a graph on CUDA).
   virtual void iteration_body() = 0;
-  // Runs the body `n` times through Backend::repeat and advances the iteration.
-  void repeat_iterations(std::int64_t n);
-  // repeat_iterations(n), stopping at every multiple of `period` to call `at_period_end` there
-  // (CQL's target update, Off-GLADIUS's averaging window).
+  // Runs the body `n` times through Backend::repeat and advances the iteration. A non-empty
+  // `phase` names a variant of the body (the trainer's state selects it) that the CUDA backend
+  // captures as a graph of its own.
+  void repeat_iterations(std::int64_t n, std::string_view phase = {});
+  // repeat_iterations(n, phase), stopping at every multiple of `period` to call `at_period_end`
+  // there (CQL's target update, Off-GLADIUS's averaging window).
   void repeat_in_periods(std::int64_t n, std::int64_t period,
-                         const std::function<void()>& at_period_end);
+                         const std::function<void()>& at_period_end, std::string_view phase = {});
   // Adds a network to the state, in order; the first is the acting network.
   void register_network(const Network& network);
   std::int64_t* counters() const { return counters_.data(); }

@@ -210,6 +210,45 @@ TEST_F(CudaBackendTest, IterateAverageAgreesWithCpuBackend) {
       std::equal(acting.begin() + stride, acting.begin() + 2 * stride, last.begin() + stride));
 }
 
+// The return-to-go warm start (docs/DESIGN.md section 12.7) inside the captured iteration: its
+// own graph for the warm-start iterations, then the Bellman descent's, switching inside one
+// train() call, as on the CPU backend.
+TEST_F(CudaBackendTest, McWarmStartAgreesWithCpuBackend) {
+  SCOPED_TRACE("seed " + std::to_string(seed_));
+  std::mt19937_64 rng(seed_);
+  Dataset data = random_dataset(5000, 4, 3, rng);
+  // Episodes whose rows join (s' is the next row's s), so that the return-to-go sums rewards.
+  for (std::size_t i = 0; i + 1 < 5000; ++i) {
+    if (data.terminated[i] || data.truncated[i]) continue;
+    std::copy_n(data.obs.begin() + (i + 1) * 4, 4, data.next_obs.begin() + i * 4);
+  }
+  OffGladiusConfig config = small_config();
+  config.mc_warm_start = 5;
+  auto cpu = make_cpu_backend();
+  OffGladiusTrainer on_gpu(*cuda_, data, config);
+  OffGladiusTrainer on_cpu(*cpu, data, config);
+  on_gpu.train(3);
+  on_gpu.train(4);  // 2 warm-start iterations, then 2 of the Bellman descent
+  on_cpu.train(7);
+  auto params = [](const Trainer& t, Backend& backend, const char* name) {
+    const Network& n = t.network(name);
+    return download(backend, n.params.data(), n.total());
+  };
+  for (const char* name : {"q", "xi"}) {
+    SCOPED_TRACE(name);
+    EXPECT_LE(relative_error(params(on_gpu, *cuda_, name), params(on_cpu, *cpu, name)), 1e-5);
+  }
+  const TrainingMetrics mg = on_gpu.read_metrics(), mc = on_cpu.read_metrics();
+  for (int r = 0; r < on_gpu.replicas(); ++r) {
+    EXPECT_NEAR(mg.descent_loss[r], mc.descent_loss[r], 1e-4 * std::abs(mc.descent_loss[r]) + 1e-6);
+  }
+  OffGladiusConfig plain = config;
+  plain.mc_warm_start = 0;
+  OffGladiusTrainer cold(*cuda_, data, plain);
+  cold.train(7);
+  EXPECT_NE(params(cold, *cuda_, "q"), params(on_gpu, *cuda_, "q"));
+}
+
 // The behaviour filter (docs/DESIGN.md section 12.6) inside the captured iteration: the behaviour
 // network trains as on the CPU backend, Q and xi are unchanged by it, and a filtered greedy
 // policy on the GPU acts as the CPU's does.
