@@ -22,6 +22,7 @@
 #include "gladius/tabular_mdp.hpp"
 #include "host/core/config_json.hpp"
 #include "host/core/trainer_support.hpp"
+#include "tests/cpu/core/trained_parameters.hpp"
 
 namespace gladius {
 namespace {
@@ -50,11 +51,6 @@ OffGladiusConfig averaging_config() {
   return c;
 }
 
-std::vector<float> params_of(Backend& backend, const Trainer& t, const char* network, int replica) {
-  const Network& n = t.network(network);
-  return download(backend, n.replica_params(replica), n.stride());
-}
-
 double max_abs_difference(const std::vector<float>& a, const std::vector<double>& b) {
   double worst = 0;
   for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
@@ -73,16 +69,16 @@ TEST(IterateAverage, ActsWithTheWindowMeanWhileTrainingIsUnchanged) {
   one.replicas = {config.replicas[0]};
   OffGladiusTrainer reference(*backend, data, one);
   ASSERT_EQ(reference.networks().size(), 2u);  // no averaging networks when nobody averages
-  std::vector<std::vector<float>> q_after = {params_of(*backend, reference, "q", 0)};
+  std::vector<std::vector<float>> q_after = {test::replica_params(*backend, reference, "q", 0)};
   for (int t = 1; t <= 10; ++t) {
     reference.train(1);
-    q_after.push_back(params_of(*backend, reference, "q", 0));
+    q_after.push_back(test::replica_params(*backend, reference, "q", 0));
   }
 
   // Before the first window closes the averaging replica acts with its initial Q.
   averaged.train(3);
-  EXPECT_EQ(params_of(*backend, averaged, "q_average", 1), q_after[0]);
-  EXPECT_EQ(params_of(*backend, averaged, "q_average", 0), q_after[3]);
+  EXPECT_EQ(test::replica_params(*backend, averaged, "q_average", 1), q_after[0]);
+  EXPECT_EQ(test::replica_params(*backend, averaged, "q_average", 0), q_after[3]);
 
   // Iterations 5..8 form the last closed window at 10 (windows close at 4 and 8).
   averaged.train(7);
@@ -90,7 +86,7 @@ TEST(IterateAverage, ActsWithTheWindowMeanWhileTrainingIsUnchanged) {
   for (int t = 5; t <= 8; ++t) {
     for (std::size_t i = 0; i < mean.size(); ++i) mean[i] += q_after[t][i] / double(kWindow);
   }
-  const std::vector<float> acting = params_of(*backend, averaged, "q_average", 1);
+  const std::vector<float> acting = test::replica_params(*backend, averaged, "q_average", 1);
   double scale = 0;
   for (double v : mean) scale = std::max(scale, std::abs(v));
   EXPECT_LE(max_abs_difference(acting, mean), 1e-6 * scale);
@@ -98,9 +94,9 @@ TEST(IterateAverage, ActsWithTheWindowMeanWhileTrainingIsUnchanged) {
   std::vector<double> last(q_after[10].begin(), q_after[10].end());
   EXPECT_GT(max_abs_difference(acting, last), 1e-4 * scale);
 
-  EXPECT_EQ(params_of(*backend, averaged, "q_average", 0), q_after[10]);
-  EXPECT_EQ(params_of(*backend, averaged, "q", 0), q_after[10]);
-  EXPECT_EQ(params_of(*backend, averaged, "q", 1), q_after[10]);
+  EXPECT_EQ(test::replica_params(*backend, averaged, "q_average", 0), q_after[10]);
+  EXPECT_EQ(test::replica_params(*backend, averaged, "q", 0), q_after[10]);
+  EXPECT_EQ(test::replica_params(*backend, averaged, "q", 1), q_after[10]);
   // What evaluation and `gladius q` read is the acting network.
   const std::vector<float> all = averaged.q_params();
   EXPECT_TRUE(std::equal(acting.begin(), acting.end(), all.begin() + acting.size()));
@@ -121,7 +117,8 @@ TEST(IterateAverage, RestoreMidWindowContinuesBitForBit) {
   resumed.train(5);
   for (const char* network : {"q_average", "q", "xi", "q_sum"}) {
     for (int r = 0; r < 2; ++r) {
-      EXPECT_EQ(params_of(*backend, resumed, network, r), params_of(*backend, whole, network, r))
+      EXPECT_EQ(test::replica_params(*backend, resumed, network, r),
+                test::replica_params(*backend, whole, network, r))
           << network << " replica " << r;
     }
   }

@@ -26,6 +26,7 @@
 #include "host/core/trainer_support.hpp"
 #include "host/cpu/soft_bellman_reference.hpp"
 #include "tests/cpu/core/test_support.hpp"
+#include "tests/cpu/core/trained_parameters.hpp"
 
 namespace gladius {
 namespace {
@@ -189,11 +190,6 @@ TEST(McWarmStart, FitsQToTheMeanReturnToGoOfEveryStateAction) {
   }
 }
 
-std::vector<float> params(Backend& backend, const Trainer& t, const char* network) {
-  const Network& n = t.network(network);
-  return download(backend, n.params.data(), n.total());
-}
-
 TEST(McWarmStart, ChangesOnlyTheDescentStepAndEndsAtItsIteration) {
   const Dataset data = tabular_dataset();
   auto backend = make_cpu_backend(1);
@@ -202,8 +198,9 @@ TEST(McWarmStart, ChangesOnlyTheDescentStepAndEndsAtItsIteration) {
   // The first iteration's xi steps read the initial Q of both: the same xi, another Q.
   warm.train(1);
   plain.train(1);
-  EXPECT_EQ(params(*backend, warm, "xi"), params(*backend, plain, "xi"));
-  EXPECT_NE(params(*backend, warm, "q"), params(*backend, plain, "q"));
+  EXPECT_EQ(test::network_params(*backend, warm, "xi"),
+            test::network_params(*backend, plain, "xi"));
+  EXPECT_NE(test::network_params(*backend, warm, "q"), test::network_params(*backend, plain, "q"));
   // After the warm start the run descends the Bellman loss again: the bias correction is back.
   warm.train(2);
   EXPECT_EQ(warm.read_metrics().debias_term[0], 0.0);
@@ -224,7 +221,9 @@ TEST(McWarmStart, AResumeInsideTheWarmStartContinuesBitForBit) {
   resumed.restore_state(state);
   resumed.train(6);
   for (const char* name : {"q", "xi"}) {
-    EXPECT_EQ(params(*backend, resumed, name), params(*backend, uninterrupted, name)) << name;
+    EXPECT_EQ(test::network_params(*backend, resumed, name),
+              test::network_params(*backend, uninterrupted, name))
+        << name;
   }
 }
 

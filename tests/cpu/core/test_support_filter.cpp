@@ -21,6 +21,7 @@
 #include "gladius/support_filter.hpp"
 #include "host/core/config_json.hpp"
 #include "host/core/trainer_support.hpp"
+#include "tests/cpu/core/trained_parameters.hpp"
 
 namespace gladius {
 namespace {
@@ -112,11 +113,6 @@ OffGladiusConfig filter_config(float tau) {
   return c;
 }
 
-std::vector<float> params_of(Backend& backend, const Trainer& t, const char* network, int replica) {
-  const Network& n = t.network(network);
-  return download(backend, n.replica_params(replica), n.stride());
-}
-
 TEST(SupportFilter, QAndXiTrainExactlyAsWithoutIt) {
   const Dataset data = deterministic_behaviour_dataset();
   auto backend = make_cpu_backend(1);
@@ -124,16 +120,20 @@ TEST(SupportFilter, QAndXiTrainExactlyAsWithoutIt) {
   OffGladiusTrainer trainer(*backend, data, filter_config(0.5f));
   ASSERT_EQ(trainer.networks().back()->name, "behavior");
   trainer.train(30);
-  EXPECT_EQ(params_of(*backend, trainer, "q", 0), params_of(*backend, trainer, "q", 1));
-  EXPECT_EQ(params_of(*backend, trainer, "xi", 0), params_of(*backend, trainer, "xi", 1));
+  EXPECT_EQ(test::replica_params(*backend, trainer, "q", 0),
+            test::replica_params(*backend, trainer, "q", 1));
+  EXPECT_EQ(test::replica_params(*backend, trainer, "xi", 0),
+            test::replica_params(*backend, trainer, "xi", 1));
 
   // And the same as a run in which nobody filters (which then has no behaviour network).
   OffGladiusConfig none = filter_config(0.0f);
   OffGladiusTrainer plain(*backend, data, none);
   ASSERT_EQ(plain.networks().size(), 2u);
   plain.train(30);
-  EXPECT_EQ(params_of(*backend, plain, "q", 1), params_of(*backend, trainer, "q", 1));
-  EXPECT_EQ(params_of(*backend, plain, "xi", 1), params_of(*backend, trainer, "xi", 1));
+  EXPECT_EQ(test::replica_params(*backend, plain, "q", 1),
+            test::replica_params(*backend, trainer, "q", 1));
+  EXPECT_EQ(test::replica_params(*backend, plain, "xi", 1),
+            test::replica_params(*backend, trainer, "xi", 1));
 }
 
 TEST(SupportFilter, TheFilteredPolicyTakesTheDataActions) {
@@ -185,7 +185,8 @@ TEST(SupportFilter, TheBehaviourNetworkSurvivesASaveAndRestore) {
   second.train(9);
   for (const char* name : {"q", "xi", "behavior"}) {
     for (int r = 0; r < 2; ++r) {
-      EXPECT_EQ(params_of(*backend, first, name, r), params_of(*backend, second, name, r))
+      EXPECT_EQ(test::replica_params(*backend, first, name, r),
+                test::replica_params(*backend, second, name, r))
           << name << " replica " << r;
     }
   }
