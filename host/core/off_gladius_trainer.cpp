@@ -261,9 +261,16 @@ void OffGladiusTrainer::train(std::int64_t n) {
   const std::int64_t warm =
       std::min(n, std::max<std::int64_t>(0, config_.mc_warm_start - iteration()));
   if (warm > 0) {
-    warm_phase_ = true;
+    // Cleared however the iterations end, so a trainer whose warm phase threw (a diverging
+    // run, a backend error) never runs its later iterations as warm-start ones.
+    struct WarmPhase {
+      bool& flag;
+      explicit WarmPhase(bool& f) : flag(f) { flag = true; }
+      ~WarmPhase() { flag = false; }
+      WarmPhase(const WarmPhase&) = delete;
+      WarmPhase& operator=(const WarmPhase&) = delete;
+    } phase(warm_phase_);
     run_iterations(warm, "mc_warm_start");
-    warm_phase_ = false;
   }
   run_iterations(n - warm, {});
 }
