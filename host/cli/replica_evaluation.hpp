@@ -9,36 +9,41 @@
 
 #include "gladius/backend.hpp"
 #include "gladius/evaluation.hpp"
+#include "gladius/mlp.hpp"
 #include "gladius/trainer.hpp"
 
 namespace gladius::cli {
 
+// What an evaluation reads of a trainer, copied to the host at the evaluation point: every
+// replica's acting Q network, its lambda (softmax evaluation) and behaviour-filter threshold, and
+// the behaviour networks where the trainer has them. The trainer may go on training once it is
+// taken (docs/DESIGN.md section 13).
+struct PolicySnapshot {
+  MlpLayout q_layout;
+  std::vector<float> q_params;  // replicas x q_layout.stride()
+  std::vector<float> lambdas;   // per replica
+  std::vector<float> tau;       // per replica; 0: no filter
+  std::optional<MlpSpec> behavior_spec;
+  std::vector<float> behavior_params;  // replicas x the behaviour layout's stride, or empty
+};
+
+// Waits for `backend` (the copies are synchronous).
+PolicySnapshot snapshot_policies(Backend& backend, const Trainer& trainer);
+
 // Every replica plays the same episodes (seeds eval_seed + i), so rows at different iterations
 // and different replicas compare like with like. All replicas' episodes run together, one
-// forward over every replica per environment step (evaluate_replica_policies). Softmax
-// evaluation takes each replica's lambda.
+// forward over every replica per environment step (evaluate_replica_policies). The forwards run
+// on a one-thread CPU backend of the call's own, never on the trainer's: the call may run on
+// another thread while the trainer's backend trains, and the returns are the same whichever
+// backend trained.
+std::vector<EvaluationSummary> evaluate_snapshot(const PolicySnapshot& snapshot,
+                                                 const std::string& env, QPolicyKind kind,
+                                                 int episodes, std::uint64_t eval_seed);
+
 inline std::vector<EvaluationSummary> evaluate_replicas(Backend& backend, const Trainer& trainer,
                                                         const std::string& env, QPolicyKind kind,
                                                         int episodes, std::uint64_t eval_seed) {
-  std::vector<float> lambdas, tau;
-  for (const ReplicaConfig& rc : trainer.common_config().replicas) {
-    lambdas.push_back(rc.lambda);
-    tau.push_back(rc.support_filter);
-  }
-  // With the behaviour filter, each replica acts within the actions its behaviour network admits.
-  std::optional<SupportFilter> filter;
-  std::vector<float> behavior_params;
-  for (const Network* network : trainer.networks()) {
-    if (network->name != "behavior") continue;
-    behavior_params.resize(network->total());
-    backend.copy_to_host(behavior_params.data(), network->params.data(),
-                         behavior_params.size() * sizeof(float));
-    filter = SupportFilter{network->layout.spec(), behavior_params, tau};
-  }
-  const auto policy =
-      make_replica_q_policy(backend, trainer.q_layout(), trainer.q_params(), kind,
-                            std::move(lambdas), episodes, filter ? &*filter : nullptr);
-  return evaluate_replica_policies(env, *policy, trainer.replicas(), episodes, eval_seed);
+  return evaluate_snapshot(snapshot_policies(backend, trainer), env, kind, episodes, eval_seed);
 }
 
 }  // namespace gladius::cli

@@ -11,6 +11,7 @@ set(gladius_train_run_sources
   cli/divergence_check.cpp
   cli/run_record.cpp
   cli/run_checkpoint.cpp
+  cli/replica_evaluation.cpp
   cli/invocation.cpp
 )
 set(gladius_cli_sources

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -32,7 +33,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct SweepOptions {
-  std::string grid, out, backend = "cpu", shard;
+  std::string grid, out, backend = "cpu", shard, eval_overlap = "auto";
   bool mpi = false;
   bool plan = false;
 };
@@ -42,6 +43,7 @@ struct EvalSettings {
   bool enabled = false;
   std::int64_t every = 1000;
   int episodes = 10;
+  bool beside = false;  // on a host thread beside the training (--eval-overlap)
 };
 
 // The settings every run of a group shares: the algorithm's defaults for the environment,
@@ -78,13 +80,17 @@ std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer, const E
   std::vector<SweepResult> results(R);
   std::vector<std::int64_t> stops = {config.log_every};
   if (eval.enabled) stops.push_back(eval.every);
-  run_training_loop(trainer, config.iterations, stops, [&](std::int64_t) {
-    const TrainingMetrics m = trainer.read_metrics();
+  // A row of the curves, with its evaluation (done, or on CUDA running on a host thread beside
+  // the training until the next log point; docs/DESIGN.md section 13).
+  struct Row {
+    TrainingMetrics metrics;
     std::vector<EvaluationSummary> returns;
-    if (eval.enabled && (m.iteration % eval.every == 0 || m.iteration == config.iterations)) {
-      returns =
-          evaluate_replicas(backend, trainer, dataset.env, QPolicyKind::kGreedy, eval.episodes, 0);
-    }
+    std::future<std::vector<EvaluationSummary>> running;
+  };
+  std::optional<Row> pending;
+  auto emit = [&](Row& row) {
+    if (row.running.valid()) row.returns = row.running.get();
+    const TrainingMetrics& m = row.metrics;
     for (std::size_t r = 0; r < R; ++r) {
       if (!std::isfinite(m.descent_loss[r]) || !std::isfinite(m.ascent_loss[r])) {
         // A diverged run is a result, not a reason to drop the rest of the sweep.
@@ -94,15 +100,38 @@ std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer, const E
                 << format_exact(m.ascent_loss[r]) << ',' << format_exact(m.mean_q[r]) << ',';
       SweepResult& res = results[r];
       res.final_descent_loss = m.descent_loss[r];
-      if (!returns.empty()) {
-        const double v = returns[r].mean;
+      if (!row.returns.empty()) {
+        const double v = row.returns[r].mean;
         curves[r] << format_exact(v);
         res.final_eval_return = v;
         res.best_eval_return = std::max(res.best_eval_return.value_or(v), v);
       }
       curves[r] << '\n';
     }
+  };
+  run_training_loop(trainer, config.iterations, stops, [&](std::int64_t) {
+    Row row{trainer.read_metrics(), {}, {}};
+    if (pending) {
+      emit(*pending);
+      pending.reset();
+    }
+    const bool done = row.metrics.iteration == config.iterations;
+    if (eval.enabled && (row.metrics.iteration % eval.every == 0 || done)) {
+      cli::PolicySnapshot snapshot = cli::snapshot_policies(backend, trainer);
+      if (eval.beside && !done) {
+        row.running = std::async(std::launch::async, [snapshot = std::move(snapshot),
+                                                      env = dataset.env, episodes = eval.episodes] {
+          return cli::evaluate_snapshot(snapshot, env, QPolicyKind::kGreedy, episodes, 0);
+        });
+        pending = std::move(row);
+        return;
+      }
+      row.returns =
+          cli::evaluate_snapshot(snapshot, dataset.env, QPolicyKind::kGreedy, eval.episodes, 0);
+    }
+    emit(row);
   });
+  if (pending) emit(*pending);
   for (std::size_t r = 0; r < R; ++r) {
     SweepResult& res = results[r];
     res.run = group[r];
@@ -134,7 +163,8 @@ fs::path dataset_location(const SweepDataset& dataset) {
 }
 
 std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<SweepRun>& group,
-                                   Backend& backend, const fs::path& out) {
+                                   Backend& backend, const fs::path& out,
+                                   const std::string& eval_overlap) {
   const SweepRun& first = group.front();
   const SweepDataset& dataset = grid.datasets[first.dataset];
   const AlgoConfig config = group_config(grid, group);
@@ -146,6 +176,8 @@ std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<Swee
   eval.enabled = dataset.env != "none";
   eval.every = grid.eval_every.value_or(eval.every);
   eval.episodes = grid.eval_episodes.value_or(eval.episodes);
+  eval.beside =
+      eval_overlap == "on" || (eval_overlap == "auto" && backend.kind() != BackendKind::kCpu);
   std::cout << "training " << group.size() << " run" << (group.size() == 1 ? "" : "s") << " of "
             << dataset.label << "/" << algo_name(first.algo) << " on " << backend.name() << "\n";
   const std::unique_ptr<Trainer> trainer = make_trainer(backend, data, config);
@@ -186,7 +218,7 @@ void run_sweep(const SweepOptions& o, const MpiWorld* world) {
                                          : make_backend(o.backend);
   std::vector<SweepResult> results;
   for (const auto& group : groups) {
-    auto part = run_group(grid, group, *backend, out);
+    auto part = run_group(grid, group, *backend, out, o.eval_overlap);
     results.insert(results.end(), part.begin(), part.end());
   }
   std::sort(results.begin(), results.end(),
@@ -230,6 +262,10 @@ void register_sweep_command(CLI::App& app) {
   cmd->add_option("--shard", o->shard,
                   "i/N: train only the runs whose id % N == i (e.g. $SLURM_ARRAY_TASK_ID/8)");
   cmd->add_flag("--plan", o->plan, "Print the runs and their groups, train nothing");
+  cmd->add_option("--eval-overlap", o->eval_overlap,
+                  "Evaluate on a host thread while the training goes on: auto (on with cuda, off "
+                  "with cpu), on or off; the numbers are the same (default auto)")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
   cmd->add_flag("--mpi", o->mpi,
                 "Under mpirun -np G: rank r trains shard r/G (on GPU r of its host with "
                 "--backend cuda) and rank 0 writes results.csv");

@@ -28,6 +28,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -416,15 +417,23 @@ void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMeta
   parse_q_policy_kind(o.eval_policy);
 }
 
-EvalRow evaluate_replicas(const TrainOptions& o, Backend& backend, const Trainer& trainer) {
+EvalRow eval_row(const std::vector<EvaluationSummary>& summaries) {
   EvalRow row;
-  for (const EvaluationSummary& s :
-       cli::evaluate_replicas(backend, trainer, o.env, parse_q_policy_kind(o.eval_policy),
-                              o.eval_episodes, o.eval_seed)) {
-    row.push_back(EvalResult{s.mean, s.std});
-  }
+  for (const EvaluationSummary& s : summaries) row.push_back(EvalResult{s.mean, s.std});
   return row;
 }
+
+// A metrics row whose evaluation may still be running: the numbers of its log point, and its
+// evaluation, either done or running beside the training (DESIGN.md section 13).
+struct LogPointRow {
+  TrainingMetrics metrics;
+  std::optional<ProbeDiagnostics> probe;
+  double it_per_s = 0;
+  double elapsed_s = 0;
+  std::int64_t first_iteration = 0;  // the first iteration the row's means cover
+  EvalRow eval;
+  std::future<std::vector<EvaluationSummary>> running;  // valid while the evaluation runs
+};
 
 // Where a run starts: a fresh one at iteration 0, a resumed one at its checkpoint.
 struct RunStart {
@@ -463,6 +472,65 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
   std::vector<std::int64_t> stops = {config.log_every, policy.every};
   if (evaluate) stops.push_back(o.eval_every);
   if (hooks.stop_requested && hooks.poll_every > 0) stops.push_back(hooks.poll_every);
+  // With --eval-overlap (by default on CUDA) an evaluation runs on a host thread beside the
+  // training that follows it, and its row is written at the next log point, checkpoint or stop
+  // (DESIGN.md section 13). On the CPU backend it would take cores from the training: by
+  // default it runs in place.
+  const bool evaluate_beside =
+      o.eval_overlap == "on" || (o.eval_overlap == "auto" && backend.kind() != BackendKind::kCpu);
+  const QPolicyKind eval_kind =
+      evaluate ? parse_q_policy_kind(o.eval_policy) : QPolicyKind::kGreedy;
+  std::optional<LogPointRow> pending;
+  // Writes, prints and checks one row, waiting for its evaluation if that still runs.
+  auto emit = [&](LogPointRow& row) {
+    if (row.running.valid()) row.eval = eval_row(row.running.get());
+    const TrainingMetrics& m = row.metrics;
+    const EvalRow& eval = row.eval;
+    try {
+      log.write(m, config, row.it_per_s, row.elapsed_s, eval, row.probe);
+    } catch (const std::runtime_error& e) {
+      // The run stops: the folder keeps its last checkpoint, from which it can continue.
+      throw std::runtime_error(std::string(e.what()) + " at iteration " +
+                               std::to_string(m.iteration) + "; " + last_checkpoint_text(out, "") +
+                               (list_checkpoints(out).empty()
+                                    ? ""
+                                    : "; once the disk has room, continue with gladius train "
+                                      "--resume " +
+                                          out.string()));
+    }
+    log_out << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
+            << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << row.it_per_s << " it/s";
+    if (eval[0]) {
+      log_out << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
+              << o.eval_policy;
+      // The evaluation acts through the behaviour filter where the replica has one.
+      if (const float tau = config.replicas[0].support_filter; tau > 0) {
+        log_out << " within the behaviour filter " << tau;
+      }
+      log_out << ", " << o.eval_episodes << " episodes)";
+    }
+    // Flushed at once: a run's log is most often a file followed with tail -f (nohup,
+    // a batch job), where a buffered stream shows nothing for many log intervals.
+    log_out << "\n" << std::flush;
+    if (const std::optional<std::string> bad = non_finite_metric(m, row.probe.has_value())) {
+      throw std::runtime_error("training diverged " +
+                               (row.first_iteration == m.iteration
+                                    ? "at iteration " + std::to_string(m.iteration)
+                                    : "in iterations " + std::to_string(row.first_iteration) +
+                                          " to " + std::to_string(m.iteration)) +
+                               ": " + *bad + " (non-finite); " +
+                               last_checkpoint_text(out, "good ") + "; " + hint);
+    }
+    if (hooks.on_log) {
+      hooks.on_log(LoggedInterval{m, row.probe, eval, config, row.it_per_s, row.elapsed_s});
+    }
+  };
+  auto emit_pending = [&] {
+    if (!pending) return;
+    LogPointRow row = std::move(*pending);
+    pending.reset();
+    emit(row);
+  };
   run_training_loop(trainer, config.iterations, stops, [&](std::int64_t chunk) {
     const std::int64_t iteration = trainer.iteration();
     const std::int64_t previous = iteration - chunk;
@@ -470,54 +538,37 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
     const bool eval_point = evaluate && iteration % o.eval_every == 0;
     const bool log_point = done || eval_point || iteration % config.log_every == 0;
     if (log_point) {
-      const TrainingMetrics m = trainer.read_metrics();  // waits for the device
+      LogPointRow row;
+      row.metrics = trainer.read_metrics();  // waits for the device
       const auto now = std::chrono::steady_clock::now();
       training_seconds += std::chrono::duration<double>(now - last).count();
-      const double elapsed =
-          run_start.elapsed_s + std::chrono::duration<double>(now - start).count();
+      row.elapsed_s = run_start.elapsed_s + std::chrono::duration<double>(now - start).count();
       const std::int64_t logged = iteration - logged_iteration;
-      const double it_per_s =
-          training_seconds > 0 ? static_cast<double>(logged) / training_seconds : 0.0;
-      EvalRow eval(config.replicas.size());
-      if (eval_point) eval = evaluate_replicas(o, backend, trainer);
-      const std::optional<ProbeDiagnostics> probe = trainer.probe(probe_obs, kProbeRows);
-      try {
-        log.write(m, config, it_per_s, elapsed, eval, probe);
-      } catch (const std::runtime_error& e) {
-        // The run stops: the folder keeps its last checkpoint, from which it can continue.
-        throw std::runtime_error(std::string(e.what()) + " at iteration " +
-                                 std::to_string(m.iteration) + "; " +
-                                 last_checkpoint_text(out, "") +
-                                 (list_checkpoints(out).empty()
-                                      ? ""
-                                      : "; once the disk has room, continue with gladius train "
-                                        "--resume " +
-                                            out.string()));
-      }
-      log_out << "iteration " << m.iteration << "  descent " << m.descent_loss[0] << "  ascent "
-              << m.ascent_loss[0] << "  mean_q " << m.mean_q[0] << "  " << it_per_s << " it/s";
-      if (eval[0]) {
-        log_out << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
-                << o.eval_policy;
-        // The evaluation acts through the behaviour filter where the replica has one.
-        if (const float tau = config.replicas[0].support_filter; tau > 0) {
-          log_out << " within the behaviour filter " << tau;
+      row.it_per_s = training_seconds > 0 ? static_cast<double>(logged) / training_seconds : 0.0;
+      row.first_iteration = logged_iteration + 1;
+      row.eval.resize(config.replicas.size());
+      emit_pending();  // the previous row first: the file stays in iteration order
+      row.probe = trainer.probe(probe_obs, kProbeRows);
+      if (eval_point) {
+        // Taken now, so the evaluation sees this iteration's networks however far the
+        // training has gone when it runs.
+        cli::PolicySnapshot snapshot = cli::snapshot_policies(backend, trainer);
+        if (evaluate_beside && !done && !non_finite_metric(row.metrics, row.probe.has_value())) {
+          row.running = std::async(
+              std::launch::async, [snapshot = std::move(snapshot), env = o.env, eval_kind,
+                                   episodes = o.eval_episodes, seed = o.eval_seed] {
+                return cli::evaluate_snapshot(snapshot, env, eval_kind, episodes, seed);
+              });
+        } else {
+          row.eval = eval_row(
+              cli::evaluate_snapshot(snapshot, o.env, eval_kind, o.eval_episodes, o.eval_seed));
         }
-        log_out << ", " << o.eval_episodes << " episodes)";
       }
-      // Flushed at once: a run's log is most often a file followed with tail -f (nohup,
-      // a batch job), where a buffered stream shows nothing for many log intervals.
-      log_out << "\n" << std::flush;
-      if (const std::optional<std::string> bad = non_finite_metric(m, probe.has_value())) {
-        throw std::runtime_error("training diverged " +
-                                 (logged_iteration + 1 == m.iteration
-                                      ? "at iteration " + std::to_string(m.iteration)
-                                      : "in iterations " + std::to_string(logged_iteration + 1) +
-                                            " to " + std::to_string(m.iteration)) +
-                                 ": " + *bad + " (non-finite); " +
-                                 last_checkpoint_text(out, "good ") + "; " + hint);
+      if (row.running.valid()) {
+        pending = std::move(row);
+      } else {
+        emit(row);
       }
-      if (hooks.on_log) hooks.on_log(LoggedInterval{m, probe, eval, config, it_per_s, elapsed});
       logged_iteration = iteration;
       training_seconds = 0;
     } else {
@@ -530,6 +581,8 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
     const double since_checkpoint =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count();
     if (!done && (stop_signal != 0 || schedule.due(previous, iteration, since_checkpoint))) {
+      // The metrics file holds every row up to a checkpoint, which a resume keeps.
+      emit_pending();
       const fs::path file = write_checkpoint(trainer, out, policy.keep);
       last_checkpoint = std::chrono::steady_clock::now();
       log_out << "wrote " << file.string() << "\n";
@@ -542,6 +595,7 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
     }
     last = std::chrono::steady_clock::now();
   });
+  emit_pending();
   const fs::path file = write_checkpoint(trainer, out, policy.keep);
   log_out << "wrote " << file.string() << "\n";
 }
@@ -658,10 +712,11 @@ AlgoConfig resumed_config(const TrainOptions& o, const nlohmann::json& record,
 void check_resume_alone(const CLI::App& cmd) {
   for (const CLI::Option* option : cmd.get_options()) {
     const std::string name = option->get_name();
-    if (option->count() > 0 && name != "--resume" && name != "--help" && name != "--iters") {
+    if (option->count() > 0 && name != "--resume" && name != "--help" && name != "--iters" &&
+        name != "--eval-overlap") {
       throw std::invalid_argument(
           "--resume takes every setting from the run's run.json (only "
-          "--iters may come with it); " +
+          "--iters and --eval-overlap may come with it); " +
           name + " cannot be given with it");
     }
   }
@@ -686,6 +741,7 @@ void run_train(const TrainOptions& given, const TrainHooks& hooks) {
     RecordedRun recorded = read_run_record(dir);
     o = options_of_run(recorded.options, given.resume);
     o.iterations = given.iterations;
+    o.eval_overlap = given.eval_overlap;
     resumed_record = std::move(recorded.record);
     const std::vector<fs::path> checkpoints = list_checkpoints(dir);
     if (checkpoints.empty()) {
@@ -900,6 +956,11 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
       ->check(CLI::IsMember({"greedy", "softmax"}));
   add_number_option(&cmd, "--eval-seed", o.eval_seed,
                     "Evaluation episode i starts from reset(seed + i) (default 0)");
+  cmd.add_option("--eval-overlap", o.eval_overlap,
+                 "Evaluate on a host thread while the training goes on: auto (on with cuda, off "
+                 "with cpu, whose training needs the cores), on or off; the numbers are the same "
+                 "(default auto)")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
   cmd.add_flag("--force", o.force,
                "Replace a run already in --out (its checkpoints, metrics and run.json are "
                "removed)");

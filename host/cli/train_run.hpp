@@ -26,6 +26,9 @@ struct TrainOptions {
   std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay, init_bias;
   std::string average_q, support_filter;
   std::string env, eval_policy = "greedy", algo = "off-gladius";
+  // Whether evaluations run on a host thread beside the training: auto (on with CUDA), on, off.
+  // The numbers are the same either way, so a resume may change it.
+  std::string eval_overlap = "auto";
   std::optional<float> cql_alpha, optidice_alpha;
   std::optional<std::int64_t> target_update_every;
   std::int64_t eval_every = 1000;

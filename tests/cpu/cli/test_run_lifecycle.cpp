@@ -607,6 +607,75 @@ TEST_F(RunLifecycle, ResumeOfJsonlMetricsWithEvaluationEqualsTheUninterruptedRun
   EXPECT_THAT(read_text(cut / "metrics.jsonl"), HasSubstr("\"eval_return\":"));
 }
 
+// An evaluation that runs on a host thread beside the training (--eval-overlap on, the default
+// with CUDA) writes its row at the next log point, checkpoint or stop: the metrics are those of
+// evaluating in place, and a run stopped by SIGTERM while an evaluation runs resumes to them too.
+TEST_F(RunLifecycle, EvaluationBesideTheTrainingWritesTheSameRows) {
+  const fs::path cartpole = dir() / "cartpole";
+  ASSERT_EQ(run("collect --env CartPole-v1 --behavior heuristic:0.3 --transitions 4000 "
+                "--random-transitions 1000 --out " +
+                quoted(cartpole))
+                .exit_code,
+            0);
+  auto train = [&](const fs::path& out, const std::string& overlap) {
+    return std::vector<std::string>{"train",
+                                    "--dataset",
+                                    cartpole.string(),
+                                    "--out",
+                                    out.string(),
+                                    "--hidden",
+                                    "32,32",
+                                    "--batch",
+                                    "128",
+                                    "--xi-steps",
+                                    "2",
+                                    "--iters",
+                                    "2000",
+                                    "--log-every",
+                                    "20",
+                                    "--checkpoint-every",
+                                    "500",
+                                    "--seeds",
+                                    "2",
+                                    "--lr-q",
+                                    "1e-3",
+                                    "--env",
+                                    "CartPole-v1",
+                                    "--eval-every",
+                                    "20",
+                                    "--eval-episodes",
+                                    "3",
+                                    "--eval-overlap",
+                                    overlap};
+  };
+  const fs::path in_place = dir() / "in_place", beside = dir() / "beside", cut = dir() / "cut";
+  for (const auto& [out, overlap] : {std::pair{in_place, "off"}, std::pair{beside, "on"}}) {
+    Gladius child(train(out, overlap), dir() / "whole.stdout", dir() / "whole.stderr");
+    ASSERT_EQ(child.wait(), 0) << read_text(dir() / "whole.stderr");
+  }
+  const std::vector<std::string> expected = metrics_without_timing(in_place / "metrics.csv");
+  EXPECT_EQ(metrics_without_timing(beside / "metrics.csv"), expected);
+  EXPECT_EQ(read_text(beside / "checkpoint-2000.gckpt"),
+            read_text(in_place / "checkpoint-2000.gckpt"));
+  // The header and 100 log points, two replicas each, every one evaluated (so every checkpoint,
+  // the stop's too, falls where an evaluation has just begun).
+  ASSERT_EQ(expected.size(), 1u + 2u * 100u);
+  for (std::size_t i = 1; i < expected.size(); ++i) {
+    EXPECT_FALSE(expected[i].ends_with(",,,")) << "no eval_return in row " << i;
+  }
+  // Stopped by SIGTERM at some log point past 700, then resumed evaluating in place: the file
+  // holds every row to the stop's checkpoint (its own row included), and the resumed run the
+  // rest.
+  const int status = interrupt(train(cut, "on"), cut, 700, SIGTERM);
+  EXPECT_EQ(WEXITSTATUS(status), 143);
+  Gladius resumed({"train", "--resume", cut.string(), "--eval-overlap", "off"},
+                  dir() / "resume.stdout", dir() / "resume.stderr");
+  ASSERT_EQ(resumed.wait(), 0) << read_text(dir() / "resume.stderr");
+  EXPECT_EQ(metrics_without_timing(cut / "metrics.csv"), expected);
+  EXPECT_EQ(read_text(cut / "checkpoint-2000.gckpt"),
+            read_text(in_place / "checkpoint-2000.gckpt"));
+}
+
 // --resume DIR --iters N trains a finished run on to iteration N: the same checkpoint and
 // metrics as a run started with --iters N, and run.json says the new end (so a second stop and
 // resume before the extension's first checkpoint goes on to it too).

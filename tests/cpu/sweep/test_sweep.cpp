@@ -138,6 +138,42 @@ TEST_F(SweepTest, ShardedAndMergedResultsEqualTheUnshardedOnesBitForBit) {
   }
 }
 
+// Evaluations on a host thread beside the training (--eval-overlap on, the default with CUDA)
+// give the results and curves of evaluating in place, every evaluation in its row.
+TEST_F(SweepTest, EvaluationBesideTheTrainingGivesTheSameResults) {
+  ASSERT_EQ(run_cli("collect --env CartPole-v1 --behavior heuristic:0.3 --transitions 3000 "
+                    "--random-transitions 1000 --out '" +
+                        (dir.path() / "cp").string() + "'",
+                    dir.path())
+                .exit_code,
+            0);
+  const fs::path g = dir.path() / "cp.toml";
+  write(g,
+        "algo = [\"off-gladius\", \"cql\"]\nseeds = 2\niterations = 60\nbatch = 32\n"
+        "hidden = [16]\nlog_every = 10\neval_every = 20\neval_episodes = 2\n"
+        "[[dataset]]\nenv = \"CartPole-v1\"\nname = \"cp\"\npath = \"cp\"\n");
+  const fs::path in_place = dir.path() / "in_place", beside = dir.path() / "beside";
+  sweep(g, in_place, dir.path(), "--eval-overlap off");
+  sweep(g, beside, dir.path(), "--eval-overlap on");
+  EXPECT_EQ(read_text(beside / "results.csv"), read_text(in_place / "results.csv"));
+  for (int id = 0; id < 4; ++id) {
+    const std::string curve = "curves/" + std::to_string(id) + ".csv";
+    const std::string text = read_text(in_place / curve);
+    EXPECT_EQ(read_text(beside / curve), text) << curve;
+    // Six rows after the header; iterations 20, 40 and 60 carry an eval_return.
+    std::istringstream in(text);
+    std::string line;
+    std::getline(in, line);
+    int rows = 0, evaluated = 0;
+    while (std::getline(in, line)) {
+      ++rows;
+      evaluated += line.back() != ',';
+    }
+    EXPECT_EQ(rows, 6) << curve;
+    EXPECT_EQ(evaluated, 3) << curve;
+  }
+}
+
 TEST_F(SweepTest, EmptyShardsWriteAHeaderAndMergeRefusesGaps) {
   const auto g = grid("g.toml",
                       "algo = \"off-gladius\"\nseeds = 2\niterations = 5\nbatch = 8\n"
