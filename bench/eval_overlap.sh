@@ -11,6 +11,7 @@
 # ITERS_5 / ITERS_135 (default 5000 / 1000) and EVERY_5 / EVERY_135 (default 1000 / 500) set the
 # iterations and the evaluation period of the two sizes.
 set -uo pipefail
+here=$(dirname "$(realpath "$0")")
 gladius=$(realpath "$1")
 out=$(realpath -m "$2")
 backend=${3:-cuda}
@@ -19,10 +20,7 @@ rm -rf "$out" && mkdir -p "$out"
   --random-transitions 30000 --seed 5 --out "$out/data" >"$out/collect.log" 2>&1 ||
   { echo "collect failed: $(tail -3 "$out/collect.log")"; exit 1; }
 
-without_timing() {
-  awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) drop[i] = ($i == "it_per_s" || $i == "elapsed_s") }
-           { row = ""; for (i = 1; i <= NF; i++) if (!drop[i]) row = row $i ","; print row }' "$1"
-}
+without_timing() { awk -F, -f "$here/metrics_without_timing.awk" "$1"; }
 
 failed=0
 for replicas in 5 135; do

@@ -7,6 +7,7 @@
 #
 #   bench/resume_check.sh GLADIUS_BINARY OUT_DIR [BACKEND=cuda]
 set -uo pipefail
+here=$(dirname "$(realpath "$0")")
 gladius=$(realpath "$1")
 out=$(realpath -m "$2")
 backend=${3:-cuda}
@@ -16,11 +17,7 @@ rm -rf "$out" && mkdir -p "$out"
   --random-transitions 10000 --seed 3 --out "$out/data" >"$out/collect.log" 2>&1 ||
   { echo "collect failed: $(tail -3 "$out/collect.log")"; exit 1; }
 
-# The metrics rows without the columns that differ between any two runs.
-without_timing() {
-  awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) drop[i] = ($i == "it_per_s" || $i == "elapsed_s") }
-           { row = ""; for (i = 1; i <= NF; i++) if (!drop[i]) row = row $i ","; print row }' "$1"
-}
+without_timing() { awk -F, -f "$here/metrics_without_timing.awk" "$1"; }
 last_logged() { tail -n 1 "$1/metrics.csv" 2>/dev/null | cut -d, -f1; }
 
 # The training command of ALGO into OUT_DIR, in the array `args`.
