@@ -4,6 +4,9 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <variant>
+
+#include "gladius/off_gladius_presets.hpp"
 
 namespace gladius::cli {
 namespace {
@@ -14,6 +17,16 @@ std::string join(const std::vector<std::string>& names) {
   std::string text;
   for (const std::string& n : names) text += (text.empty() ? "" : ", ") + n;
   return text;
+}
+
+// The iterations a training task runs, for its progress line: the algorithm's for the
+// environment, after its preset (stable's LunarLander run is shorter than the paper's).
+std::int64_t planned_iterations(const ReproduceAlgo& algo, const std::string& env) {
+  AlgoConfig config = default_algo_config(algo.train_algo, env);
+  if (auto* c = std::get_if<OffGladiusConfig>(&config); c != nullptr && !algo.preset.empty()) {
+    apply_off_gladius_preset(parse_off_gladius_preset(algo.preset), *c, env);
+  }
+  return common_config(config).iterations;
 }
 
 }  // namespace
@@ -132,9 +145,7 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
                  out / env / (name + ".log"),
                  {collect_tasks[e]},
                  run_dir / "metrics.csv",
-                 scale.iterations > 0
-                     ? scale.iterations
-                     : common_config(default_algo_config(algo->train_algo, env)).iterations};
+                 scale.iterations > 0 ? scale.iterations : planned_iterations(*algo, env)};
       if (!algo->preset.empty()) {
         train.args.insert(train.args.end(), {"--preset", algo->preset});
       }
