@@ -43,9 +43,9 @@ void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config,
       // and the spread of V(s') lower, acting with the mean of Q over 2,500 iterations removes
       // the step-to-step flips of a greedy policy that reads action gaps of a few units, and a
       // step decayed as lr / (1 + 3e-4 t) (a seventh of it at 20k) slows the drift that ends
-      // them. So set, four seeds of the paper's PPO data return +107 to +194 over 10k-20k; two
-      // of them then decline after 25k and none gains after 20k, so the run stops there
-      // (docs/REPRODUCTION.md section 2.10).
+      // them. So set, four seeds of the paper's PPO data return +107 to +194 over 10k-20k; after
+      // 20k those that hold gain little and three of six replicas (two recipes) lose most of
+      // their return after 25k, so the run stops there (docs/REPRODUCTION.md section 2.10).
       if (env_id == "LunarLander-v3") {
         config.iterations = 20000;
         config.average_window = 2500;
