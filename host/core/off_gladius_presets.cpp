@@ -37,23 +37,15 @@ void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config,
       // direction the bias correction can push Q up unopposed.
       for (ReplicaConfig& r : config.replicas) r.init_bias_from_data = true;
       // LunarLander's values span about +-800, eight times Acrobot's: at the paper's lr_q 3e-4
-      // the TD term is still falling at 50k and a constant 1e-3 diverges by 20k (docs/
-      // REPRODUCTION.md section 2.6). What ends its good policies is what xi cannot fit, which
-      // enters the loss with a minus sign: three quarters of the correction keeps that floor
-      // and the spread of V(s') lower, acting with the mean of Q over 2,500 iterations removes
-      // the step-to-step flips of a greedy policy that reads action gaps of a few units, and a
-      // step decayed as lr / (1 + 3e-4 t) (a seventh of it at 20k) slows the drift that ends
-      // them. So set, four seeds of the paper's PPO data return +107 to +194 over 10k-20k; after
-      // 20k those that hold gain little and three of six replicas (two recipes) lose most of
-      // their return after 25k, so the run stops there (docs/REPRODUCTION.md section 2.10).
+      // the TD term is still falling at 50k, a constant 1e-3 diverges by 20k, and 1e-3 decayed
+      // as lr / (1 + 1e-4 t) (a quarter of it at 30k) trains stably and ahead on every seed
+      // measured (docs/REPRODUCTION.md section 2.6). Three quarters of the correction with the
+      // iterate average and k = 3e-4 was ahead on four seeds but collapsed on two more (section
+      // 2.10), so it is not part of the preset.
       if (env_id == "LunarLander-v3") {
-        config.iterations = 20000;
-        config.average_window = 2500;
         for (ReplicaConfig& r : config.replicas) {
           r.lr_q = 1e-3f;
-          r.lr_decay = 3e-4f;
-          r.debias_weight = 0.75f;
-          r.average_q = true;
+          r.lr_decay = 1e-4f;
         }
       }
       // Where LunarLander's greedy policies fail, they leave the data: they pick actions the

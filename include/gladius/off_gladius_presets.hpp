@@ -22,8 +22,7 @@ std::string preset_name(OffGladiusPreset preset);
 // Rewrites `config` (the paper's defaults for the run's environment `env_id`, or the library's)
 // with the preset's settings; every replica gets the preset's per-replica values, keeping its
 // seed. `stable` has per-environment parts: the behaviour filter on Acrobot-v1 and
-// LunarLander-v3, and LunarLander-v3's step, correction weight, iterate average and run length
-// (docs/DESIGN.md section 12.4).
+// LunarLander-v3, and LunarLander-v3's step (docs/DESIGN.md section 12.4).
 void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config,
                               const std::string& env_id = "");
 

@@ -339,15 +339,12 @@ TEST(Presets, EachPresetSetsWhatItSays) {
   apply_off_gladius_preset(OffGladiusPreset::kStable, lunar, "LunarLander-v3");
   EXPECT_TRUE(lunar.replicas.front().init_bias_from_data);
   EXPECT_EQ(lunar.replicas.front().lr_q, 1e-3f);
-  EXPECT_EQ(lunar.replicas.front().lr_decay, 3e-4f);
+  EXPECT_EQ(lunar.replicas.front().lr_decay, 1e-4f);
   EXPECT_EQ(lunar.replicas.front().lr_xi, 3e-3f);  // the paper's
   EXPECT_EQ(lunar.replicas.front().support_filter, 0.3f);
-  EXPECT_EQ(lunar.replicas.front().debias_weight, 0.75f);
-  EXPECT_TRUE(lunar.replicas.front().average_q);
-  EXPECT_EQ(lunar.average_window, 2500);
-  EXPECT_EQ(lunar.iterations, 20000);
-  EXPECT_EQ(paper.iterations, OffGladiusConfig::paper_defaults("Acrobot-v1").iterations);
-  EXPECT_EQ(acrobot.iterations, paper.iterations);  // only LunarLander's run is shorter
+  EXPECT_EQ(lunar.replicas.front().debias_weight, 1.0f);  // Algorithm 1's loss
+  EXPECT_FALSE(lunar.replicas.front().average_q);
+  EXPECT_EQ(lunar.iterations, OffGladiusConfig::paper_defaults("LunarLander-v3").iterations);
   lunar.validate();
 
   c = paper;
