@@ -179,11 +179,13 @@ class RunLifecycle : public ::testing::Test {
     return "train --dataset " + quoted(data_) + " --out " + quoted(out) +
            " --hidden 4 --batch 16 --xi-steps 2 ";
   }
-  // A run long enough (a second or two) for a signal to land in its middle.
-  std::vector<std::string> long_train(const fs::path& out) const {
+  // A run long enough (a second or two) for a signal to land in its middle, on the tabular data
+  // or on `dataset`.
+  std::vector<std::string> long_train(const fs::path& out) const { return long_train(out, data_); }
+  std::vector<std::string> long_train(const fs::path& out, const fs::path& dataset) const {
     return {"train",
             "--dataset",
-            data_.string(),
+            dataset.string(),
             "--out",
             out.string(),
             "--hidden",
@@ -618,35 +620,10 @@ TEST_F(RunLifecycle, EvaluationBesideTheTrainingWritesTheSameRows) {
                 .exit_code,
             0);
   auto train = [&](const fs::path& out, const std::string& overlap) {
-    return std::vector<std::string>{"train",
-                                    "--dataset",
-                                    cartpole.string(),
-                                    "--out",
-                                    out.string(),
-                                    "--hidden",
-                                    "32,32",
-                                    "--batch",
-                                    "128",
-                                    "--xi-steps",
-                                    "2",
-                                    "--iters",
-                                    "2000",
-                                    "--log-every",
-                                    "20",
-                                    "--checkpoint-every",
-                                    "500",
-                                    "--seeds",
-                                    "2",
-                                    "--lr-q",
-                                    "1e-3",
-                                    "--env",
-                                    "CartPole-v1",
-                                    "--eval-every",
-                                    "20",
-                                    "--eval-episodes",
-                                    "3",
-                                    "--eval-overlap",
-                                    overlap};
+    std::vector<std::string> args = long_train(out, cartpole);
+    args.insert(args.end(), {"--env", "CartPole-v1", "--eval-every", "20", "--eval-episodes", "3",
+                             "--eval-overlap", overlap});
+    return args;
   };
   const fs::path in_place = dir() / "in_place", beside = dir() / "beside", cut = dir() / "cut";
   for (const auto& [out, overlap] : {std::pair{in_place, "off"}, std::pair{beside, "on"}}) {
@@ -655,11 +632,11 @@ TEST_F(RunLifecycle, EvaluationBesideTheTrainingWritesTheSameRows) {
   }
   const std::vector<std::string> expected = metrics_without_timing(in_place / "metrics.csv");
   EXPECT_EQ(metrics_without_timing(beside / "metrics.csv"), expected);
-  EXPECT_EQ(read_text(beside / "checkpoint-2000.gckpt"),
-            read_text(in_place / "checkpoint-2000.gckpt"));
-  // The header and 100 log points, two replicas each, every one evaluated (so every checkpoint,
+  EXPECT_EQ(read_text(beside / "checkpoint-3000.gckpt"),
+            read_text(in_place / "checkpoint-3000.gckpt"));
+  // The header and 150 log points, two replicas each, every one evaluated (so every checkpoint,
   // the stop's too, falls where an evaluation has just begun).
-  ASSERT_EQ(expected.size(), 1u + 2u * 100u);
+  ASSERT_EQ(expected.size(), 1u + 2u * 150u);
   for (std::size_t i = 1; i < expected.size(); ++i) {
     EXPECT_FALSE(expected[i].ends_with(",,,")) << "no eval_return in row " << i;
   }
@@ -672,8 +649,8 @@ TEST_F(RunLifecycle, EvaluationBesideTheTrainingWritesTheSameRows) {
                   dir() / "resume.stdout", dir() / "resume.stderr");
   ASSERT_EQ(resumed.wait(), 0) << read_text(dir() / "resume.stderr");
   EXPECT_EQ(metrics_without_timing(cut / "metrics.csv"), expected);
-  EXPECT_EQ(read_text(cut / "checkpoint-2000.gckpt"),
-            read_text(in_place / "checkpoint-2000.gckpt"));
+  EXPECT_EQ(read_text(cut / "checkpoint-3000.gckpt"),
+            read_text(in_place / "checkpoint-3000.gckpt"));
 }
 
 // --resume DIR --iters N trains a finished run on to iteration N: the same checkpoint and
