@@ -38,4 +38,18 @@ std::vector<EvaluationSummary> evaluate_snapshot(const PolicySnapshot& snapshot,
                                    episodes, eval_seed);
 }
 
+bool evaluates_beside(const std::string& eval_overlap, const Backend& backend) {
+  return eval_overlap == "on" || (eval_overlap == "auto" && backend.kind() != BackendKind::kCpu);
+}
+
+std::future<std::vector<EvaluationSummary>> start_evaluation(PolicySnapshot snapshot,
+                                                             std::string env, QPolicyKind kind,
+                                                             int episodes,
+                                                             std::uint64_t eval_seed) {
+  return std::async(std::launch::async, [snapshot = std::move(snapshot), env = std::move(env), kind,
+                                         episodes, eval_seed] {
+    return evaluate_snapshot(snapshot, env, kind, episodes, eval_seed);
+  });
+}
+
 }  // namespace gladius::cli

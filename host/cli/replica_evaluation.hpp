@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <future>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,10 +41,13 @@ std::vector<EvaluationSummary> evaluate_snapshot(const PolicySnapshot& snapshot,
                                                  const std::string& env, QPolicyKind kind,
                                                  int episodes, std::uint64_t eval_seed);
 
-inline std::vector<EvaluationSummary> evaluate_replicas(Backend& backend, const Trainer& trainer,
-                                                        const std::string& env, QPolicyKind kind,
-                                                        int episodes, std::uint64_t eval_seed) {
-  return evaluate_snapshot(snapshot_policies(backend, trainer), env, kind, episodes, eval_seed);
-}
+// --eval-overlap: "on", "off", or "auto" (on for every backend but the CPU one, whose training
+// needs the cores).
+bool evaluates_beside(const std::string& eval_overlap, const Backend& backend);
+
+// evaluate_snapshot on a host thread of its own (std::async), which owns the snapshot.
+std::future<std::vector<EvaluationSummary>> start_evaluation(PolicySnapshot snapshot,
+                                                             std::string env, QPolicyKind kind,
+                                                             int episodes, std::uint64_t eval_seed);
 
 }  // namespace gladius::cli

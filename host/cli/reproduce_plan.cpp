@@ -20,7 +20,7 @@ std::string join(const std::vector<std::string>& names) {
 }
 
 // The iterations a training task runs, for its progress line: the algorithm's for the
-// environment, after its preset (stable's LunarLander run is shorter than the paper's).
+// environment, after its preset (which may set the run's length).
 std::int64_t planned_iterations(const ReproduceAlgo& algo, const std::string& env) {
   AlgoConfig config = default_algo_config(algo.train_algo, env);
   if (auto* c = std::get_if<OffGladiusConfig>(&config); c != nullptr && !algo.preset.empty()) {

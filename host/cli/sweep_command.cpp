@@ -119,10 +119,8 @@ std::vector<SweepResult> train_group(Backend& backend, Trainer& trainer, const E
     if (eval.enabled && (row.metrics.iteration % eval.every == 0 || done)) {
       cli::PolicySnapshot snapshot = cli::snapshot_policies(backend, trainer);
       if (eval.beside && !done) {
-        row.running = std::async(std::launch::async, [snapshot = std::move(snapshot),
-                                                      env = dataset.env, episodes = eval.episodes] {
-          return cli::evaluate_snapshot(snapshot, env, QPolicyKind::kGreedy, episodes, 0);
-        });
+        row.running = start_evaluation(std::move(snapshot), dataset.env, QPolicyKind::kGreedy,
+                                       eval.episodes, 0);
         pending = std::move(row);
         return;
       }
@@ -176,8 +174,7 @@ std::vector<SweepResult> run_group(const SweepGrid& grid, const std::vector<Swee
   eval.enabled = dataset.env != "none";
   eval.every = grid.eval_every.value_or(eval.every);
   eval.episodes = grid.eval_episodes.value_or(eval.episodes);
-  eval.beside =
-      eval_overlap == "on" || (eval_overlap == "auto" && backend.kind() != BackendKind::kCpu);
+  eval.beside = evaluates_beside(eval_overlap, backend);
   std::cout << "training " << group.size() << " run" << (group.size() == 1 ? "" : "s") << " of "
             << dataset.label << "/" << algo_name(first.algo) << " on " << backend.name() << "\n";
   const std::unique_ptr<Trainer> trainer = make_trainer(backend, data, config);

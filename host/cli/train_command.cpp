@@ -476,8 +476,7 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
   // training that follows it, and its row is written at the next log point, checkpoint or stop
   // (DESIGN.md section 13). On the CPU backend it would take cores from the training: by
   // default it runs in place.
-  const bool evaluate_beside =
-      o.eval_overlap == "on" || (o.eval_overlap == "auto" && backend.kind() != BackendKind::kCpu);
+  const bool evaluate_beside = cli::evaluates_beside(o.eval_overlap, backend);
   const QPolicyKind eval_kind =
       evaluate ? parse_q_policy_kind(o.eval_policy) : QPolicyKind::kGreedy;
   std::optional<LogPointRow> pending;
@@ -554,11 +553,8 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
         // training has gone when it runs.
         cli::PolicySnapshot snapshot = cli::snapshot_policies(backend, trainer);
         if (evaluate_beside && !done && !non_finite_metric(row.metrics, row.probe.has_value())) {
-          row.running = std::async(
-              std::launch::async, [snapshot = std::move(snapshot), env = o.env, eval_kind,
-                                   episodes = o.eval_episodes, seed = o.eval_seed] {
-                return cli::evaluate_snapshot(snapshot, env, eval_kind, episodes, seed);
-              });
+          row.running = cli::start_evaluation(std::move(snapshot), o.env, eval_kind,
+                                              o.eval_episodes, o.eval_seed);
         } else {
           row.eval = eval_row(
               cli::evaluate_snapshot(snapshot, o.env, eval_kind, o.eval_episodes, o.eval_seed));
