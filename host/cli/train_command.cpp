@@ -146,6 +146,16 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
   if (o.iterations) c.iterations = *o.iterations;
   if (o.log_every) c.log_every = *o.log_every;
   if (!o.hidden.empty()) c.hidden = parse_hidden(o.hidden, "--hidden");
+  if (o.layer_norm) {
+    if (*o.layer_norm != 0 && *o.layer_norm != 1)
+      throw std::invalid_argument("--layer-norm is " + std::to_string(*o.layer_norm) +
+                                  "; it takes 0 (off) or 1 (on)");
+    if (*o.layer_norm == 1 && algo != Algo::kOffGladius) {
+      throw std::invalid_argument(
+          "--layer-norm is an Off-GLADIUS option; it needs --algo off-gladius");
+    }
+    c.layer_norm = *o.layer_norm == 1;
+  }
   if (o.schedule_c2) c.schedule_c2 = *o.schedule_c2;
   if (o.average_window) {
     if (algo != Algo::kOffGladius) {
@@ -931,6 +941,9 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
                  "Threshold tau of the behaviour filter: act with argmax Q over the actions a "
                  "behaviour network gives at least tau times its most likely action's "
                  "probability (0: off, the paper; list: grid)");
+  add_number_option(&cmd, "--layer-norm", o.layer_norm,
+                    "1: layer norm in every hidden layer of Q and xi, before the ReLU (0: off, "
+                    "the paper; CPU backend only)");
   add_number_option(&cmd, "--average-window", o.average_window,
                     "Iterations per window of --average-q (default 1000)");
   add_number_option(&cmd, "--mc-warm-start", o.mc_warm_start,

@@ -33,8 +33,13 @@ void append_bytes(std::string& out, const T& value) {
   out.append(reinterpret_cast<const char*>(&value), sizeof(T));
 }
 
+// layer_norm is written only when set, so the headers of plain networks are those written
+// before the option existed.
 inline nlohmann::json mlp_spec_to_json(const MlpSpec& s) {
-  return {{"input_dim", s.input_dim}, {"hidden", s.hidden}, {"output_dim", s.output_dim}};
+  nlohmann::json j = {
+      {"input_dim", s.input_dim}, {"hidden", s.hidden}, {"output_dim", s.output_dim}};
+  if (s.layer_norm) j["layer_norm"] = true;
+  return j;
 }
 
 // Throws std::invalid_argument naming the key on a missing, mistyped or out-of-range value
@@ -54,6 +59,11 @@ inline MlpSpec mlp_spec_from_json(const nlohmann::json& j) {
         json_integer<int>(nlohmann::json{{key, hidden[i]}}, key, 1, MlpSpec::kMaxWidth));
   }
   s.output_dim = json_integer<int>(j, "output_dim", 1, kMaxDim);
+  if (j.contains("layer_norm")) {
+    if (!j.at("layer_norm").is_boolean())
+      throw std::invalid_argument("layer_norm must be true or false");
+    s.layer_norm = j.at("layer_norm").get<bool>();
+  }
   s.validate();
   return s;
 }

@@ -31,6 +31,7 @@ nlohmann::json trainer_config_to_json(const TrainerConfig& c) {
           {"batch", c.batch},
           {"iterations", c.iterations},
           {"hidden", c.hidden},
+          {"layer_norm", c.layer_norm},
           {"init_gain", float_json(c.init_gain)},
           {"adam_beta1", float_json(c.adam.beta1)},
           {"adam_beta2", float_json(c.adam.beta2)},
@@ -62,6 +63,12 @@ TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
   for (std::size_t i = 0; i < hidden.size(); ++i) {
     const std::string key = "hidden[" + std::to_string(i) + "]";
     c.hidden.push_back(json_integer<int>(nlohmann::json{{key, hidden[i]}}, key, 1, kInt));
+  }
+  // Layer norm came later: a record without it ran plain networks.
+  if (j.is_object() && j.contains("layer_norm")) {
+    if (!j.at("layer_norm").is_boolean())
+      throw std::invalid_argument("layer_norm must be true or false");
+    c.layer_norm = j.at("layer_norm").get<bool>();
   }
   c.init_gain = json_float(j, "init_gain");
   c.adam.beta1 = json_float(j, "adam_beta1");

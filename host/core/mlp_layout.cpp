@@ -32,7 +32,8 @@ void MlpSpec::validate() const {
 std::string MlpSpec::describe() const {
   std::string s = std::to_string(input_dim);
   for (int h : hidden) s += "-" + std::to_string(h);
-  return s + "-" + std::to_string(output_dim);
+  s += "-" + std::to_string(output_dim);
+  return layer_norm && !hidden.empty() ? s + " layer-norm" : s;
 }
 
 MlpLayout::MlpLayout(MlpSpec spec) : spec_(std::move(spec)) {
@@ -40,12 +41,18 @@ MlpLayout::MlpLayout(MlpSpec spec) : spec_(std::move(spec)) {
   std::size_t offset = 0;
   int in = spec_.input_dim;
   max_width_ = in;
-  auto add_layer = [&](int out) {
+  auto add_layer = [&](int out, bool normalized) {
     LayerSlice layer{in, out, offset, 0};
     offset = align_up(offset + static_cast<std::size_t>(in) * out);
     layer.bias_offset = offset;
     offset = align_up(offset + static_cast<std::size_t>(out));
     num_parameters_ += static_cast<std::size_t>(in) * out + out;
+    if (normalized) {
+      layer.normalized = true;
+      layer.gain_offset = offset;
+      offset = align_up(offset + static_cast<std::size_t>(out));
+      num_parameters_ += static_cast<std::size_t>(out);
+    }
     layers_.push_back(layer);
     max_width_ = out > max_width_ ? out : max_width_;
     in = out;
@@ -53,10 +60,19 @@ MlpLayout::MlpLayout(MlpSpec spec) : spec_(std::move(spec)) {
   for (int width : spec_.hidden) {
     hidden_offsets_.push_back(hidden_total_);
     hidden_total_ += static_cast<std::size_t>(width);
-    add_layer(width);
+    add_layer(width, spec_.layer_norm);
   }
-  add_layer(spec_.output_dim);
+  add_layer(spec_.output_dim, false);
   stride_ = offset;
+  if (spec_.layer_norm) {
+    // After every layer's activations: every layer's x_hat, then every layer's 1 / sigma.
+    const std::size_t activations = hidden_total_;
+    for (std::size_t l = 0; l < spec_.hidden.size(); ++l) {
+      normalized_offsets_.push_back(activations + hidden_offsets_[l]);
+      inverse_sigma_offsets_.push_back(2 * activations + l);
+    }
+    hidden_total_ = 2 * activations + spec_.hidden.size();
+  }
 }
 
 }  // namespace gladius

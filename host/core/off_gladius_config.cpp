@@ -101,6 +101,12 @@ const TomlKey<OffGladiusConfig> kConfigKeys[] = {
                                       "an array of integers, e.g. [128, 128] ([] for a linear "
                                       "model)");
      }},
+    {"layer_norm",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       const auto v = t.table().get_as<bool>(k);
+       if (!v) t.fail(k, "must be true or false");
+       c.layer_norm = *v;
+     }},
     {"init_gain",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.init_gain = t.real(k); }},
     {"log_every",

@@ -62,11 +62,18 @@ OffGladiusTrainer::OffGladiusTrainer(Backend& backend, const Dataset& data, OffG
               filters_actions(config) ? kBehaviorStep + 1 : kBehaviorStep),
       config_(std::move(config)),
       num_actions_(data.num_actions),
-      q_(backend, "q", MlpSpec{data.obs_dim, config_.hidden, data.num_actions}, replicas(), kQStep),
-      xi_(backend, "xi", MlpSpec{data.obs_dim, config_.hidden, data.num_actions}, replicas(),
+      q_(backend, "q", MlpSpec{data.obs_dim, config_.hidden, data.num_actions, config_.layer_norm},
+         replicas(), kQStep),
+      xi_(backend, "xi",
+          MlpSpec{data.obs_dim, config_.hidden, data.num_actions, config_.layer_norm}, replicas(),
           kXiStep),
       buffers_(std::make_unique<Buffers>()) {
   config_.validate();
+  if (config_.layer_norm && backend.kind() == BackendKind::kCuda) {
+    throw std::invalid_argument(
+        "layer_norm runs on the CPU backend only for now; train with --backend cpu, or without "
+        "--layer-norm");
+  }
   const bool averages = std::any_of(config_.replicas.begin(), config_.replicas.end(),
                                     [](const ReplicaConfig& r) { return r.average_q; });
   if (averages) {

@@ -46,6 +46,7 @@ void orthogonal_init(const MlpLayout& layout, std::uint64_t seed, float gain, fl
         w[static_cast<std::size_t>(o) * layer.in + i] = static_cast<float>(gain * value);
       }
     }
+    if (layer.normalized) std::fill_n(params + layer.gain_offset, layer.out, 1.0f);
     ++tensor;
   }
 }

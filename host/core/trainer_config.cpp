@@ -57,6 +57,11 @@ void TrainerConfig::validate() const {
 }
 
 void TrainerConfig::refuse_off_gladius_options(const char* algo) const {
+  if (layer_norm) {
+    throw std::invalid_argument(std::string(algo) +
+                                ": layer_norm is an Off-GLADIUS option; turn it off (--layer-norm "
+                                "0) or train Off-GLADIUS");
+  }
   for (std::size_t i = 0; i < replicas.size(); ++i) {
     if (replicas[i].average_q) {
       throw std::invalid_argument(std::string(algo) + ": replica " + str(i) +

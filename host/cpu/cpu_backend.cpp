@@ -113,8 +113,8 @@ class CpuBackend final : public Backend {
     backward_passes(layout, replicas, rows, grad_params,
                     [&](int r, int row0, int count, float* slice, cpu::ChunkScratch& s) {
                       cpu::backward_chunk(
-                          gemm_, layout, packed_[r], rows, row0, count,
-                          input + r * input_replica_stride, hidden + r * hidden_stride,
+                          gemm_, layout, packed_[r], params + r * layout.stride(), rows, row0,
+                          count, input + r * input_replica_stride, hidden + r * hidden_stride,
                           grad_output + r * out_stride, slice,
                           grad_input == nullptr ? nullptr : grad_input + r * in_stride, s);
                     });
@@ -155,8 +155,8 @@ class CpuBackend final : public Backend {
                         losses[i] = ascent_row<float>(q_next + row, xi + row, a.actions, action[i],
                                                       mask[i], a.lambda[r], scale, grad_xi + row);
                       }
-                      cpu::backward_chunk(gemm_, layout, packed_[r], rows, row0, count, x, h,
-                                          grad_xi, slice, nullptr, s);
+                      cpu::backward_chunk(gemm_, layout, packed_[r], params + r * layout.stride(),
+                                          rows, row0, count, x, h, grad_xi, slice, nullptr, s);
                     });
     for (int r = 0; r < replicas; ++r) {
       float loss = 0;

@@ -53,11 +53,12 @@ void forward_chunk(GemmFunction gemm, const MlpLayout& layout, const PackedWeigh
 
 // The backward of rows [row0, row0 + count): writes the chunk's whole gradient slice
 // (layout.stride() floats, padding 0) and, when grad_input is not null, the chunk's rows of
-// dL/dinput (grad_input points at the replica's row 0). `weights` needs pack_backward.
+// dL/dinput (grad_input points at the replica's row 0). `weights` needs pack_backward; params
+// (the replica's, unpacked) gives the layer-norm gains.
 void backward_chunk(GemmFunction gemm, const MlpLayout& layout, const PackedWeights& weights,
-                    int rows, int row0, int count, const float* input, const float* hidden,
-                    const float* grad_output, float* gradient_slice, float* grad_input,
-                    ChunkScratch& scratch);
+                    const float* params, int rows, int row0, int count, const float* input,
+                    const float* hidden, const float* grad_output, float* gradient_slice,
+                    float* grad_input, ChunkScratch& scratch);
 
 // A whole forward / backward of one replica on the calling thread: the chunks above one after
 // another with the best product for this CPU (best_gemm), so the numbers are those of the

@@ -8,10 +8,15 @@
 //   Y = X W^T + b, then ReLU on every hidden layer (not the output layer).
 // Backward, with G = dL/dY of the layer (after the ReLU mask for hidden layers):
 //   dW = G^T X,  db = column sums of G,  dX = G W,  and dX *= [X > 0] when X is a ReLU output.
+// With layer norm (gladius/mlp.hpp) a hidden layer is Z = X W^T, X_hat = the rows of Z
+// normalised, Y = max(g X_hat + b, 0); its backward takes db = column sums of G, dg = column
+// sums of G * X_hat, then G <- (A - mean(A) - X_hat mean(A X_hat)) / sigma row by row (A = g G)
+// before dW and dX as above.
 #pragma once
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <type_traits>
 #include <vector>
@@ -47,6 +52,20 @@ void mlp_forward_reference(const MlpLayout& layout, int rows, const T* params, c
     Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> b(params + layer.bias_offset, layer.out);
     RowMap<T> ym(y, rows, layer.out);
     ym.noalias() = xm * w.transpose();
+    if (layer.normalized) {
+      RowMap<T> x_hat(hidden + static_cast<std::size_t>(rows) * layout.normalized_offset(l), rows,
+                      layer.out);
+      T* inverse_sigma = hidden + static_cast<std::size_t>(rows) * layout.inverse_sigma_offset(l);
+      Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> gain(params + layer.gain_offset,
+                                                                 layer.out);
+      for (int r = 0; r < rows; ++r) {
+        const T mean = ym.row(r).mean();
+        const T var = (ym.row(r).array() - mean).square().mean();
+        inverse_sigma[r] = T(1) / std::sqrt(var + T(MlpSpec::kLayerNormEpsilon));
+        x_hat.row(r) = (ym.row(r).array() - mean) * inverse_sigma[r];
+        ym.row(r) = x_hat.row(r).cwiseProduct(gain);
+      }
+    }
     ym.rowwise() += b;
     if (l != last) ym = ym.cwiseMax(T(0));
     x = y;
@@ -72,10 +91,26 @@ void mlp_backward_reference(const MlpLayout& layout, int rows, const T* params, 
         l == 0 ? input : hidden + static_cast<std::size_t>(rows) * layout.hidden_offset(l - 1);
     ConstRowMap<T> xm(x, rows, layer.in);
     ConstRowMap<T> w(params + layer.weight_offset, layer.out, layer.in);
-    RowMap<T>(grad_params + layer.weight_offset, layer.out, layer.in).noalias() =
-        g.transpose() * xm;
     Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>(grad_params + layer.bias_offset, layer.out) =
         g.colwise().sum();
+    if (layer.normalized) {
+      ConstRowMap<T> x_hat(hidden + static_cast<std::size_t>(rows) * layout.normalized_offset(l),
+                           rows, layer.out);
+      const T* inverse_sigma =
+          hidden + static_cast<std::size_t>(rows) * layout.inverse_sigma_offset(l);
+      Eigen::Map<const Eigen::Matrix<T, 1, Eigen::Dynamic>> gain(params + layer.gain_offset,
+                                                                 layer.out);
+      Eigen::Map<Eigen::Matrix<T, 1, Eigen::Dynamic>>(grad_params + layer.gain_offset, layer.out) =
+          g.cwiseProduct(x_hat).colwise().sum();
+      for (int r = 0; r < rows; ++r) {
+        const Eigen::Matrix<T, 1, Eigen::Dynamic> a = g.row(r).cwiseProduct(gain);
+        const T mean_a = a.mean();
+        const T mean_ax = a.cwiseProduct(x_hat.row(r)).mean();
+        g.row(r) = ((a.array() - mean_a) - x_hat.row(r).array() * mean_ax) * inverse_sigma[r];
+      }
+    }
+    RowMap<T>(grad_params + layer.weight_offset, layer.out, layer.in).noalias() =
+        g.transpose() * xm;
     if (l == 0 && grad_input == nullptr) break;
     g_prev.noalias() = g * w;
     if (l == 0) {

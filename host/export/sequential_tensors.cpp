@@ -9,6 +9,11 @@ namespace gladius {
 std::vector<ExportedTensor> sequential_tensors(const MlpSpec& spec,
                                                const std::vector<float>& params) {
   const MlpLayout layout(spec);
+  if (spec.layer_norm && !spec.hidden.empty()) {
+    throw std::invalid_argument("sequential_tensors: the " + spec.describe() +
+                                " network has layer norm, which the export (a plain "
+                                "nn.Sequential of Linear and ReLU) cannot express yet");
+  }
   if (params.size() < layout.stride()) {
     throw std::invalid_argument("sequential_tensors: " + std::to_string(params.size()) +
                                 " parameters, but a " + spec.describe() + " network has " +

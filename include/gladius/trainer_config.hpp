@@ -57,6 +57,9 @@ struct TrainerConfig {
   int batch = 1024;
   std::int64_t iterations = 20000;
   std::vector<int> hidden = {128, 128};
+  // Off-GLADIUS: layer norm in every hidden layer of Q and xi (gladius/mlp.hpp; docs/DESIGN.md
+  // section 12.8). Off (the paper) by default; the CPU backend only, for now.
+  bool layer_norm = false;
   float init_gain = 1.41421356f;  // orthogonal init gain sqrt(2)
   AdamConfig adam;
   std::int64_t log_every = 1000;
@@ -66,8 +69,8 @@ struct TrainerConfig {
 
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
-  // Throws std::invalid_argument when a replica asks for an Off-GLADIUS-only option that
-  // `algo` (its name, for the message) does not have: average_q, support_filter.
+  // Throws std::invalid_argument when the config asks for an Off-GLADIUS-only option that
+  // `algo` (its name, for the message) does not have: layer_norm, average_q, support_filter.
   void refuse_off_gladius_options(const char* algo) const;
 
   // Upper bounds validate() enforces: beyond them the rows one iteration samples no longer fit

@@ -177,6 +177,34 @@ TEST_F(StabiliserFlags, SupportFilterJoinsTheGridAndEvalActsThroughIt) {
   EXPECT_NE(run(train(dir() / "cql") + "--algo cql --support-filter 0.5").exit_code, 0);
 }
 
+// --layer-norm reaches run.json and the checkpoint, whose Q acts with it; the export, which has
+// no layer norm, says so instead of writing a network that would compute something else.
+TEST_F(StabiliserFlags, LayerNormIsRecordedAndTheCheckpointActsWithIt) {
+  const fs::path normed = dir() / "normed", plain = dir() / "plain";
+  const CliResult r = run(train(normed) + "--layer-norm 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("layer-norm"));
+  ASSERT_EQ(run(train(plain) + "--layer-norm 0").exit_code, 0);
+  EXPECT_EQ(
+      nlohmann::json::parse(test::read_text(normed / "run.json")).at("config").at("layer_norm"),
+      true);
+  EXPECT_EQ(
+      nlohmann::json::parse(test::read_text(plain / "run.json")).at("config").at("layer_norm"),
+      false);
+  const std::string q = " --obs " + quoted(data_ / "states.csv") + " --replica 0";
+  const CliResult with = run("q --checkpoint " + quoted(normed / "checkpoint-20.gckpt") + q);
+  const CliResult without = run("q --checkpoint " + quoted(plain / "checkpoint-20.gckpt") + q);
+  ASSERT_EQ(with.exit_code, 0) << with.err;
+  ASSERT_EQ(without.exit_code, 0) << without.err;
+  EXPECT_NE(with.out, without.out);
+  const fs::path onnx = dir() / "q.onnx";
+  const CliResult exported =
+      run("export --checkpoint " + quoted(normed) + " --format onnx --out " + quoted(onnx));
+  EXPECT_NE(exported.exit_code, 0);
+  EXPECT_THAT(exported.err, HasSubstr("layer norm"));
+  EXPECT_FALSE(fs::exists(onnx));
+}
+
 TEST_F(StabiliserFlags, PresetsApplyAndFlagsOverrideThem) {
   const fs::path out = dir() / "stable";
   const CliResult r = run(train(out) + "--preset stable --grad-clip 2");
@@ -214,6 +242,8 @@ TEST_F(StabiliserFlags, MisuseIsRefusedNamingTheFlag) {
       {"--average-window 0", "average_window"},
       {"--algo cql --average-q 1", "--algo off-gladius"},
       {"--algo optidice --average-window 10", "--algo off-gladius"},
+      {"--layer-norm 2", "--layer-norm"},
+      {"--algo cql --layer-norm 1", "--algo off-gladius"},
   };
   int i = 0;
   for (const Case& c : cases) {

@@ -43,8 +43,10 @@ std::vector<AlgoConfig> configs() {
   cql.target_update_every = 3;
   OptiDiceConfig optidice;
   optidice.alpha = 0.5f;
+  OffGladiusConfig normed = gladius;
+  normed.layer_norm = true;  // the gains are parameters like any other
   return {shared_settings(AlgoConfig(gladius)), shared_settings(AlgoConfig(cql)),
-          shared_settings(AlgoConfig(optidice))};
+          shared_settings(AlgoConfig(optidice)), shared_settings(AlgoConfig(normed))};
 }
 
 void expect_same_metrics(const TrainingMetrics& a, const TrainingMetrics& b) {
@@ -80,8 +82,9 @@ TEST(CheckpointResume, EveryAlgorithmContinuesBitForBitFromAFile) {
   const fs::path dir = fs::temp_directory_path() / ("gladius-resume-" + std::to_string(::getpid()));
   fs::create_directories(dir);
   constexpr std::int64_t kN = 7, kM = 5;
+  int index = 0;
   for (const AlgoConfig& config : configs()) {
-    const std::string name(algo_name(algo_of(config)));
+    const std::string name = std::string(algo_name(algo_of(config))) + std::to_string(index++);
     SCOPED_TRACE(name);
     auto backend = make_cpu_backend(1);
     // The uninterrupted run reads its metrics once before N, as a log interval would.
@@ -130,6 +133,9 @@ TEST(CheckpointResume, RestoreRefusesAMismatchBeforeChangingAnything) {
   EXPECT_THROW(trainer->restore_state(other), std::invalid_argument);
   other = before;
   other.networks[0].spec.hidden = {4};
+  EXPECT_THROW(trainer->restore_state(other), std::invalid_argument);
+  other = before;
+  other.networks[0].spec.layer_norm = true;
   EXPECT_THROW(trainer->restore_state(other), std::invalid_argument);
   expect_same_state(trainer->save_state(), before);
 }

@@ -6,6 +6,8 @@
 #include <fstream>
 
 #include "gladius/off_gladius_config.hpp"
+#include "host/core/binary_file_format.hpp"
+#include "host/core/config_json.hpp"
 
 namespace gladius {
 namespace {
@@ -71,6 +73,32 @@ TEST(Config, RefusesBadTomlNamingFileAndKey) {
               HasSubstr("not valid TOML"));
   EXPECT_THAT(error_of(write_toml("gladius-hidden.toml", "hidden = \"128\"\n")),
               HasSubstr("'hidden' must be an array"));
+}
+
+// layer_norm: a TOML boolean, recorded in run.json's config, absent from older records (plain
+// networks); in a network's spec JSON it is written only when set.
+TEST(Config, LayerNormReadsAndRecords) {
+  EXPECT_TRUE(load_config_toml(write_toml("gladius-ln.toml", "layer_norm = true\n")).layer_norm);
+  EXPECT_FALSE(OffGladiusConfig{}.layer_norm);
+  EXPECT_THAT(error_of(write_toml("gladius-ln-bad.toml", "layer_norm = 1\n")),
+              HasSubstr("layer_norm"));
+  OffGladiusConfig c;
+  c.layer_norm = true;
+  nlohmann::json j = config_to_json(c);
+  EXPECT_EQ(j.at("layer_norm"), true);
+  EXPECT_TRUE(config_from_json(j).layer_norm);
+  j.erase("layer_norm");
+  EXPECT_FALSE(config_from_json(j).layer_norm);
+  j["layer_norm"] = "yes";
+  EXPECT_THROW(config_from_json(j), std::invalid_argument);
+
+  const MlpSpec plain{8, {16, 16}, 4}, normed{8, {16, 16}, 4, true};
+  EXPECT_FALSE(mlp_spec_to_json(plain).contains("layer_norm"));
+  EXPECT_EQ(mlp_spec_from_json(mlp_spec_to_json(plain)), plain);
+  EXPECT_EQ(mlp_spec_from_json(mlp_spec_to_json(normed)), normed);
+  nlohmann::json spec = mlp_spec_to_json(normed);
+  spec["layer_norm"] = 1;
+  EXPECT_THROW(mlp_spec_from_json(spec), std::invalid_argument);
 }
 
 TEST(Config, ValidateNamesTheField) {

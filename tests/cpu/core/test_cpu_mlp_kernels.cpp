@@ -178,9 +178,15 @@ struct MlpCase {
 // The float32 MLP (the backend's chunks, one thread) against the float64 Eigen MLP, forward and
 // backward with an input gradient, on shapes that cross the chunk and panel boundaries.
 TEST(CpuMlpKernels, Float32MlpMatchesTheFloat64Reference) {
-  const MlpCase cases[] = {{{8, {128, 128}, 4}, 1024}, {{4, {128, 128}, 2}, 129},
-                           {{5, {12, 9}, 3}, 13},      {{3, {}, 2}, 200},
-                           {{6, {17, 33, 9}, 5}, 127}, {{7, {40}, 1}, 257}};
+  const MlpCase cases[] = {{{8, {128, 128}, 4}, 1024},
+                           {{4, {128, 128}, 2}, 129},
+                           {{5, {12, 9}, 3}, 13},
+                           {{3, {}, 2}, 200},
+                           {{6, {17, 33, 9}, 5}, 127},
+                           {{7, {40}, 1}, 257},
+                           // Layer norm, at the paper's shape and across chunk boundaries.
+                           {{8, {128, 128}, 4, true}, 1024},
+                           {{6, {17, 33, 9}, 5, true}, 131}};
   std::uint64_t seed = 300;
   for (const MlpCase& c : cases) {
     const MlpLayout layout(c.spec);
@@ -243,9 +249,19 @@ std::vector<float> host(Backend& b, const DeviceArray<float>& a) {
   return v;
 }
 
-// Chunks are fixed by the row count and reduced in order: 1, 2 and 3 threads give the same bits.
+void expect_thread_count_free(const MlpLayout& layout);
+void expect_fused_ascent_equals_composition(const MlpLayout& layout);
+
+// Chunks are fixed by the row count and reduced in order: 1, 2 and 3 threads give the same bits,
+// with and without layer norm.
 TEST(CpuMlpKernels, BackendResultsDoNotDependOnTheThreadCount) {
-  const MlpLayout layout(MlpSpec{8, {128, 128}, 4});
+  for (const bool layer_norm : {false, true}) {
+    SCOPED_TRACE(layer_norm ? "layer norm" : "plain");
+    expect_thread_count_free(MlpLayout(MlpSpec{8, {128, 128}, 4, layer_norm}));
+  }
+}
+
+void expect_thread_count_free(const MlpLayout& layout) {
   constexpr int kReplicas = 3, kRows = 700;
   std::vector<std::vector<float>> outputs, grads, inputs;
   for (int threads : {1, 2, 3}) {
@@ -271,9 +287,15 @@ TEST(CpuMlpKernels, BackendResultsDoNotDependOnTheThreadCount) {
 }
 
 // The fused ξ step (forward, loss and backward per chunk) gives the bits of the default
-// composition: forward, soft_bellman_ascent, backward.
+// composition: forward, soft_bellman_ascent, backward; with and without layer norm.
 TEST(CpuMlpKernels, FusedAscentGradientEqualsTheComposition) {
-  const MlpLayout layout(MlpSpec{8, {128, 128}, 4});
+  for (const bool layer_norm : {false, true}) {
+    SCOPED_TRACE(layer_norm ? "layer norm" : "plain");
+    expect_fused_ascent_equals_composition(MlpLayout(MlpSpec{8, {128, 128}, 4, layer_norm}));
+  }
+}
+
+void expect_fused_ascent_equals_composition(const MlpLayout& layout) {
   constexpr int kReplicas = 2, kRows = 333, kActions = 4;
   auto backend = make_cpu_backend(2);
   std::vector<float> xi[2], grads[2], grad_xi[2], metrics[2];

@@ -17,7 +17,8 @@ using test::central_difference;
 using test::random_vector;
 using test::relative_error;
 
-// A naive forward written as plain loops, independent of Eigen.
+// A naive forward written as plain loops, independent of Eigen; with layer norm each hidden
+// row is normalised by its mean and population variance before gain, shift and ReLU.
 std::vector<double> naive_forward(const MlpLayout& layout, int rows, const std::vector<double>& p,
                                   const std::vector<double>& input) {
   std::vector<double> x = input;
@@ -26,13 +27,27 @@ std::vector<double> naive_forward(const MlpLayout& layout, int rows, const std::
     const LayerSlice& layer = layout.layers()[l];
     std::vector<double> y(static_cast<std::size_t>(rows) * layer.out);
     for (int r = 0; r < rows; ++r) {
+      double* row = y.data() + static_cast<std::size_t>(r) * layer.out;
       for (int o = 0; o < layer.out; ++o) {
-        double acc = p[layer.bias_offset + o];
+        double acc = layer.normalized ? 0.0 : p[layer.bias_offset + o];
         for (int i = 0; i < layer.in; ++i) {
           acc += p[layer.weight_offset + static_cast<std::size_t>(o) * layer.in + i] *
                  x[static_cast<std::size_t>(r) * layer.in + i];
         }
-        y[static_cast<std::size_t>(r) * layer.out + o] = l == last ? acc : std::max(acc, 0.0);
+        row[o] = acc;
+      }
+      if (layer.normalized) {
+        double mean = 0, var = 0;
+        for (int o = 0; o < layer.out; ++o) mean += row[o] / layer.out;
+        for (int o = 0; o < layer.out; ++o) var += (row[o] - mean) * (row[o] - mean) / layer.out;
+        for (int o = 0; o < layer.out; ++o) {
+          row[o] = p[layer.gain_offset + o] * (row[o] - mean) /
+                       std::sqrt(var + double(MlpSpec::kLayerNormEpsilon)) +
+                   p[layer.bias_offset + o];
+        }
+      }
+      if (l != last) {
+        for (int o = 0; o < layer.out; ++o) row[o] = std::max(row[o], 0.0);
       }
     }
     x = std::move(y);
@@ -55,6 +70,10 @@ std::vector<double> random_params(const MlpLayout& layout, std::uint64_t seed) {
       p[l.weight_offset + k] = values[l.weight_offset + k];
     }
     for (int k = 0; k < l.out; ++k) p[l.bias_offset + k] = values[l.bias_offset + k];
+    // Gains around 1, of either sign's neighbourhood kept away from 0.
+    if (l.normalized) {
+      for (int k = 0; k < l.out; ++k) p[l.gain_offset + k] = 1.0 + values[l.bias_offset + k];
+    }
   }
   return p;
 }
@@ -108,6 +127,9 @@ TEST_P(MlpShapes, BackwardMatchesCentralDifferences) {
       real[l.weight_offset + k] = true;
     }
     for (int k = 0; k < l.out; ++k) real[l.bias_offset + k] = true;
+    if (l.normalized) {
+      for (int k = 0; k < l.out; ++k) real[l.gain_offset + k] = true;
+    }
   }
   constexpr double kStep = 1e-6;
   for (std::size_t k = 0; k < layout.stride(); ++k) {
@@ -130,7 +152,11 @@ INSTANTIATE_TEST_SUITE_P(
                       Shape{MlpSpec{3, {5}, 2}, 9},         // one hidden layer
                       Shape{MlpSpec{6, {7, 5, 6}, 3}, 11},  // three hidden layers
                       Shape{MlpSpec{8, {16, 16}, 4}, 5},    // the paper's shape, narrowed
-                      Shape{MlpSpec{2, {40}, 1}, 3}));      // wider than input and rows
+                      Shape{MlpSpec{2, {40}, 1}, 3},        // wider than input and rows
+                      // Layer norm: one, three and the paper's two hidden layers.
+                      Shape{MlpSpec{3, {5}, 2, true}, 9}, Shape{MlpSpec{6, {7, 5, 6}, 3, true}, 11},
+                      Shape{MlpSpec{8, {16, 16}, 4, true}, 5},
+                      Shape{MlpSpec{4, {}, 2, true}, 7}));  // no hidden layer: nothing to norm
 
 TEST(MlpLayout, OffsetsAreAlignedAndDisjoint) {
   const MlpLayout layout(MlpSpec{8, {128, 128}, 4});
@@ -147,6 +173,35 @@ TEST(MlpLayout, OffsetsAreAlignedAndDisjoint) {
   EXPECT_EQ(layout.stride() % MlpLayout::kAlignFloats, 0u);
   EXPECT_EQ(layout.hidden_total(), 256u);
   EXPECT_EQ(layout.hidden_offset(1), 128u);
+}
+
+TEST(MlpLayout, LayerNormAddsAGainPerHiddenLayerAndItsCache) {
+  const MlpLayout plain(MlpSpec{8, {128, 128}, 4});
+  const MlpLayout layout(MlpSpec{8, {128, 128}, 4, true});
+  EXPECT_EQ(layout.num_parameters(), plain.num_parameters() + 2 * 128);
+  std::size_t end = 0;
+  for (int i = 0; i < layout.num_layers(); ++i) {
+    const LayerSlice& l = layout.layers()[i];
+    EXPECT_EQ(l.normalized, i < 2);
+    EXPECT_GE(l.weight_offset, end);
+    EXPECT_GE(l.bias_offset, l.weight_offset + static_cast<std::size_t>(l.in) * l.out);
+    end = l.bias_offset + l.out;
+    if (l.normalized) {
+      EXPECT_EQ(l.gain_offset % MlpLayout::kAlignFloats, 0u);
+      EXPECT_GE(l.gain_offset, end);
+      end = l.gain_offset + l.out;
+    }
+  }
+  EXPECT_GE(layout.stride(), end);
+  // Per row: both layers' activations, both layers' x_hat, one 1 / sigma per layer.
+  EXPECT_EQ(layout.hidden_total(), 2u * 256 + 2);
+  EXPECT_EQ(layout.hidden_offset(1), 128u);
+  EXPECT_EQ(layout.normalized_offset(0), 256u);
+  EXPECT_EQ(layout.normalized_offset(1), 384u);
+  EXPECT_EQ(layout.inverse_sigma_offset(0), 512u);
+  EXPECT_EQ(layout.inverse_sigma_offset(1), 513u);
+  EXPECT_EQ(layout.spec().describe(), "8-128-128-4 layer-norm");
+  EXPECT_NE(layout.spec(), plain.spec());
 }
 
 TEST(MlpLayout, RejectsBadShapes) {
@@ -171,6 +226,17 @@ TEST(OrthogonalInit, WeightsAreScaledOrthogonalAndBiasesZero) {
     EXPECT_LT((gram - Eigen::MatrixXd::Identity(gram.rows(), gram.cols())).cwiseAbs().maxCoeff(),
               1e-5);
     for (int k = 0; k < l.out; ++k) EXPECT_EQ(p[l.bias_offset + k], 0.0f);
+  }
+  // Layer norm's gains start at 1, and its weights are those of the plain network.
+  const MlpLayout normed(MlpSpec{8, {128, 128}, 4, true});
+  std::vector<float> q(normed.stride(), 7.0f);
+  orthogonal_init(normed, 5, gain, q.data());
+  for (int i = 0; i < normed.num_layers(); ++i) {
+    const LayerSlice& a = layout.layers()[i];
+    const LayerSlice& b = normed.layers()[i];
+    for (int k = 0; k < a.out * a.in; ++k)
+      ASSERT_EQ(q[b.weight_offset + k], p[a.weight_offset + k]);
+    for (int k = 0; b.normalized && k < b.out; ++k) EXPECT_EQ(q[b.gain_offset + k], 1.0f);
   }
   std::vector<float> again(layout.stride()), other(layout.stride());
   orthogonal_init(layout, 5, gain, again.data());
