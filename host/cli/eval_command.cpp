@@ -24,14 +24,47 @@ namespace gladius::cli {
 namespace {
 
 struct EvalOptions {
-  std::string env, policy, checkpoint, backend = "cpu";
+  std::string env, policy, checkpoint, backend = "cpu", ensemble;
   int episodes = 10;
   std::uint64_t seed = 0;
-  int replica = 0;
+  std::optional<int> replica;
   int num_envs = 64;
   std::optional<float> lambda, support_filter;
   bool json = false;
 };
+
+// --ensemble: "all" or distinct replica numbers "0,2,3", each checked against the checkpoint's
+// replica count.
+std::vector<int> ensemble_members(const std::string& text, int replicas, const std::string& file) {
+  std::vector<int> members;
+  if (text == "all") {
+    for (int r = 0; r < replicas; ++r) members.push_back(r);
+    return members;
+  }
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    const std::string item = text.substr(start, comma - start);
+    std::size_t used = 0;
+    int r = -1;
+    try {
+      r = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (item.empty() || used != item.size() || r < 0 || r >= replicas) {
+      throw std::invalid_argument("--ensemble: '" + item + "' is not a replica of " + file +
+                                  ", which holds replicas 0.." + std::to_string(replicas - 1) +
+                                  "; pass replica numbers separated by commas, or all");
+    }
+    if (std::find(members.begin(), members.end(), r) != members.end()) {
+      throw std::invalid_argument("--ensemble names replica " + std::to_string(r) + " twice");
+    }
+    members.push_back(r);
+    start = comma + 1;
+  }
+  return members;
+}
 
 void run_eval(const EvalOptions& o) {
   if (o.episodes < 1) throw std::invalid_argument("--episodes must be at least 1");
@@ -48,12 +81,28 @@ void run_eval(const EvalOptions& o) {
                                   " acts on a trained Q network: pass --checkpoint FILE or a run "
                                   "folder written by 'gladius train'");
     }
-    const ReplicaCheckpoint loaded = load_replica_checkpoint(o.checkpoint, o.replica);
+    if (o.replica && !o.ensemble.empty()) {
+      throw std::invalid_argument(
+          "--replica and --ensemble both choose what acts: pass one (--ensemble's first replica "
+          "gives lambda and the behaviour filter)");
+    }
+    const ReplicaCheckpoint loaded = load_replica_checkpoint(o.checkpoint, o.replica.value_or(0));
     const Checkpoint& c = loaded.checkpoint;
     const std::filesystem::path& file = loaded.file;
     const NetworkState& acting = c.acting_network();
     check_q_network_fits(acting.spec, o.env, file.string());
-    const ReplicaConfig& trained = c.common().replicas.at(o.replica);
+    // An ensemble acts on the mean Q of its members (their acting networks); the first member
+    // stands in for the others wherever one replica's settings are needed.
+    const std::vector<int> members =
+        o.ensemble.empty() ? std::vector<int>{o.replica.value_or(0)}
+                           : ensemble_members(o.ensemble, c.replicas(), file.string());
+    const int replica = members.front();
+    std::vector<float> q_params;
+    for (int m : members) {
+      const std::vector<float> p = acting.replica_params(m);
+      q_params.insert(q_params.end(), p.begin(), p.end());
+    }
+    const ReplicaConfig& trained = c.common().replicas.at(replica);
     const float lambda = o.lambda.value_or(trained.lambda);
     // The behaviour filter: the replica's own threshold unless --support-filter names another,
     // which needs the behaviour network that training with the filter stores.
@@ -72,15 +121,21 @@ void run_eval(const EvalOptions& o) {
     std::vector<float> behavior_params;
     std::optional<SupportFilter> filter;
     if (tau > 0.0f) {
-      behavior_params = behavior->replica_params(o.replica);
+      behavior_params = behavior->replica_params(replica);
       filter = SupportFilter{behavior->spec, behavior_params, {tau}};
     }
     backend = make_backend(o.backend);
     policy =
-        make_q_policy(*backend, MlpLayout(acting.spec), acting.replica_params(o.replica),
-                      parse_q_policy_kind(o.policy), lambda, slots, filter ? &*filter : nullptr);
-    described = policy->name() + " of replica " + std::to_string(o.replica) + " in " +
-                file.string() + " (iteration " + std::to_string(c.iteration()) + ")";
+        make_q_policy(*backend, MlpLayout(acting.spec), q_params, parse_q_policy_kind(o.policy),
+                      lambda, slots, filter ? &*filter : nullptr, static_cast<int>(members.size()));
+    std::string which = "replica " + std::to_string(replica);
+    if (!o.ensemble.empty()) {
+      which = "replicas ";
+      for (std::size_t i = 0; i < members.size(); ++i)
+        which += (i ? "," : "") + std::to_string(members[i]);
+    }
+    described = policy->name() + " of " + which + " in " + file.string() + " (iteration " +
+                std::to_string(c.iteration()) + ")";
   } else {
     if (!o.checkpoint.empty()) {
       throw std::invalid_argument(
@@ -91,6 +146,9 @@ void run_eval(const EvalOptions& o) {
     if (o.lambda) throw std::invalid_argument("--lambda applies to --policy softmax only");
     if (o.support_filter) {
       throw std::invalid_argument("--support-filter applies to --policy greedy or softmax only");
+    }
+    if (!o.ensemble.empty()) {
+      throw std::invalid_argument("--ensemble applies to --policy greedy or softmax only");
     }
     policy = make_batch_policy(o.policy, o.env, slots);
   }
@@ -127,6 +185,10 @@ void register_eval_command(CLI::App& app) {
   add_number_option(cmd, "--seed", o->seed, "Episode i starts from reset(seed + i) (default 0)");
   cmd->add_option("--checkpoint", o->checkpoint, "Checkpoint file, or a run folder (its latest)");
   add_number_option(cmd, "--replica", o->replica, "Which replica of the checkpoint (default 0)");
+  cmd->add_option("--ensemble", o->ensemble,
+                  "Act on the mean Q of these replicas of the checkpoint (comma-separated, or "
+                  "all), instead of one replica's Q; lambda and the behaviour filter are the "
+                  "first one's");
   add_number_option(cmd, "--lambda", o->lambda,
                     "Softmax temperature (default: the replica's training lambda)");
   add_number_option(cmd, "--support-filter", o->support_filter,

@@ -59,11 +59,13 @@ struct SupportFilter {
 // A policy of the Q network `layout` with parameters `q_params` (layout.stride() host floats,
 // copied to the backend). All slots go through one Backend::mlp_forward per act().
 // `lambda` is used by kSoftmax only. With `filter` (one replica), both kinds act only on the
-// actions it admits. The backend must outlive the policy.
+// actions it admits. With members = M > 1, q_params holds M networks (M x layout.stride()) and
+// the policy acts on their mean Q (an ensemble; the members' Q's are added in order, then
+// divided by M). The backend must outlive the policy.
 std::unique_ptr<BatchPolicy> make_q_policy(Backend& backend, const MlpLayout& layout,
                                            std::span<const float> q_params, QPolicyKind kind,
                                            float lambda, int num_slots,
-                                           const SupportFilter* filter = nullptr);
+                                           const SupportFilter* filter = nullptr, int members = 1);
 
 // The policies of R = lambdas.size() Q networks at once: q_params holds R x layout.stride()
 // host floats, and slot s acts for replica s / slots_per_replica (with that replica's lambda).

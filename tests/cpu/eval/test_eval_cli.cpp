@@ -65,7 +65,15 @@ TEST(EvalCli, GreedyFromACheckpointFileOrRunFolder) {
           (dir / "checkpoint-7.gckpt").string() + "'",
       dir);
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
-  EXPECT_NE(plain.out.find("mean_length"), std::string::npos) << plain.out;
+  EXPECT_NE(plain.out.find("mean_length"), std::string::npos)
+      << plain.out;  // An ensemble of the one replica is that replica.
+  const auto ensemble = test::run_cli(
+      "eval --env CartPole-v1 --policy greedy --episodes 3 --ensemble all --checkpoint '" +
+          dir.string() + "'",
+      dir);
+  ASSERT_EQ(ensemble.exit_code, 0) << ensemble.err;
+  EXPECT_NE(ensemble.out.find("of replicas 0 in"), std::string::npos) << ensemble.out;
+  EXPECT_NE(ensemble.out.find("mean 500.00"), std::string::npos) << ensemble.out;
 }
 
 TEST(EvalCli, UserErrorsAreOneLine) {
@@ -81,6 +89,13 @@ TEST(EvalCli, UserErrorsAreOneLine) {
   expect_user_error("eval --env CartPole-v1 --policy bogus", dir, {"bogus", "heuristic:EPS"});
   expect_user_error("eval --env CartPole-v1 --policy greedy --replica 2" + c, dir,
                     {"--replica 2", "replicas 0..0"});
+  expect_user_error("eval --env CartPole-v1 --policy greedy --ensemble 0,1" + c, dir,
+                    {"--ensemble", "'1'", "replicas 0..0"});
+  expect_user_error("eval --env CartPole-v1 --policy greedy --ensemble 0,0" + c, dir,
+                    {"--ensemble", "twice"});
+  expect_user_error("eval --env CartPole-v1 --policy greedy --replica 0 --ensemble all" + c, dir,
+                    {"--replica", "--ensemble"});
+  expect_user_error("eval --env CartPole-v1 --policy random --ensemble all", dir, {"--ensemble"});
   // q checks the replica the same way, before it reads the observations.
   expect_user_error("q --replica 2 --obs '" + (dir / "none.csv").string() + "'" + c, dir,
                     {"--replica 2", "replicas 0..0"});

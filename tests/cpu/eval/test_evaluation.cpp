@@ -2,6 +2,7 @@
 // policies of a Q network (greedy picks the argmax, softmax samples pi^Q).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <span>
 #include <stdexcept>
@@ -14,6 +15,7 @@
 #include "gladius/mlp.hpp"
 #include "gladius/policies.hpp"
 #include "gladius/soft_bellman.hpp"
+#include "host/cpu/mlp_chunks.hpp"
 
 namespace gladius {
 namespace {
@@ -199,6 +201,54 @@ TEST(QPolicy, ReplicasEvaluatedTogetherMatchEachAlone) {
   EXPECT_THROW(evaluate_replica_policies("CartPole-v1", *wrong, kReplicas, kEpisodes, 7),
                std::invalid_argument);
   EXPECT_THROW(make_replica_q_policy(*backend, layout, params, QPolicyKind::kGreedy, {1.0f}, 2),
+               std::invalid_argument);
+}
+
+// An ensemble acts on its members' mean Q: greedy picks argmax of (Q_1 + ... + Q_M) / M, computed
+// here from each member alone; an ensemble of copies of one network acts as that network.
+TEST(QPolicy, EnsembleActsOnTheMembersMeanQ) {
+  auto backend = make_cpu_backend(1);
+  const MlpLayout layout(MlpSpec{4, {16}, 3});
+  constexpr int kMembers = 3, kSlots = 64;
+  std::vector<float> params(kMembers * layout.stride());
+  for (int m = 0; m < kMembers; ++m)
+    orthogonal_init(layout, 70 + m, 1.0f, params.data() + m * layout.stride());
+  std::vector<float> obs(kSlots * 4);
+  for (std::size_t i = 0; i < obs.size(); ++i) obs[i] = std::sin(0.7f * static_cast<float>(i));
+  const std::vector<std::uint8_t> active(kSlots, 1);
+  auto ensemble = make_q_policy(*backend, layout, params, QPolicyKind::kGreedy, 1.0f, kSlots,
+                                nullptr, kMembers);
+  std::vector<int> actions(kSlots, -1);
+  ensemble->act(obs, active, actions);
+  std::vector<float> hidden(kSlots * layout.hidden_total()), sum(kSlots * 3, 0.0f), q(kSlots * 3);
+  for (int m = 0; m < kMembers; ++m) {
+    cpu::forward_rows(layout, kSlots, params.data() + m * layout.stride(), obs.data(),
+                      hidden.data(), q.data());
+    for (std::size_t i = 0; i < q.size(); ++i) sum[i] += q[i];
+  }
+  int differs_from_first = 0;
+  std::vector<int> first(kSlots);
+  auto alone =
+      make_q_policy(*backend, layout, std::span<const float>(params).first(layout.stride()),
+                    QPolicyKind::kGreedy, 1.0f, kSlots);
+  alone->act(obs, active, first);
+  for (int s = 0; s < kSlots; ++s) {
+    const float* row = sum.data() + 3 * s;
+    EXPECT_EQ(actions[s], std::max_element(row, row + 3) - row) << "slot " << s;
+    differs_from_first += actions[s] != first[s];
+  }
+  EXPECT_GT(differs_from_first, 0);  // the members disagree somewhere, so the mean matters
+  EXPECT_NE(ensemble->name().find("mean Q of 3 networks"), std::string::npos) << ensemble->name();
+
+  std::vector<float> copies;
+  for (int m = 0; m < kMembers; ++m)
+    copies.insert(copies.end(), params.begin(), params.begin() + layout.stride());
+  auto same = make_q_policy(*backend, layout, copies, QPolicyKind::kGreedy, 1.0f, kSlots, nullptr,
+                            kMembers);
+  std::vector<int> same_actions(kSlots);
+  same->act(obs, active, same_actions);
+  EXPECT_EQ(same_actions, first);
+  EXPECT_THROW(make_q_policy(*backend, layout, params, QPolicyKind::kGreedy, 1.0f, 4, nullptr, 2),
                std::invalid_argument);
 }
 
