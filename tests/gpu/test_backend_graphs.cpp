@@ -324,6 +324,21 @@ TEST_F(CudaBackendTest, BadShapesAreRefused) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("hidden[0]"), std::string::npos) << e.what();
   }
+  // Layer norm runs on the CPU backend only: the kernels refuse its layout, naming it, and the
+  // trainer refuses it before allocating.
+  const MlpLayout normed(MlpSpec{8, {128, 128}, 4, true});
+  auto normed_params = cuda_->allocate_array<float>(normed.stride());
+  try {
+    cuda_->mlp_forward(normed, 1, 8, normed_params.data(), x, 0, x, x);
+    ADD_FAILURE() << "a layer-norm layout ran on CUDA";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("layer norm"), std::string::npos) << e.what();
+  }
+  OffGladiusConfig normed_config = small_config();
+  normed_config.layer_norm = true;
+  std::mt19937_64 rng(seed_);
+  const Dataset data = random_dataset(500, 8, 4, rng);
+  EXPECT_THROW({ OffGladiusTrainer refused(*cuda_, data, normed_config); }, std::invalid_argument);
 
   auto lambda = upload(*cuda_, std::vector<float>{1.0f});
   auto action = cuda_->allocate_array<std::int32_t>(1024);
