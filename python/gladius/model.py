@@ -73,7 +73,9 @@ class Model:
         return actions[0] if single else actions
 
     def layers(self, replica=0, network=None):
-        """A network's layers of one replica as numpy pairs (W of shape (out, in), b)."""
+        """A network's layers of one replica as numpy pairs (W of shape (out, in), b). A network
+        trained with layer_norm raises ValueError: its gains and normalisation have no place in
+        (W, b) pairs (q(), value(), policy() and act() run it as trained)."""
         return self._core.layers(replica, network or "")
 
     def state_dict(self, replica=0, network=None):

@@ -134,6 +134,14 @@ class Model {
     const NetworkState& n =
         network.empty() ? checkpoint_.acting_network() : checkpoint_.state.network(network);
     const MlpLayout layout(n.spec);
+    if (n.spec.layer_norm && !n.spec.hidden.empty()) {
+      // (W, b) pairs describe a plain ReLU MLP: without the gains and the normalisation they
+      // would rebuild a network that computes something else.
+      throw std::invalid_argument("network '" + n.name + "' (" + n.spec.describe() +
+                                  ") has layer norm, which layers(), state_dict() and "
+                                  "to_torch() cannot express; q(), value(), policy() and act() "
+                                  "run it as trained");
+    }
     const std::vector<float> params = n.replica_params(replica);
     nb::list out;
     for (const LayerSlice& layer : layout.layers()) {

@@ -151,3 +151,19 @@ def test_act_keeps_to_the_actions_the_behaviour_filter_admits(cartpole, trained_
     # A run trained without the filter has no behaviour network to filter with.
     with pytest.raises(ValueError, match="behaviour network"):
         trained_run.load().act(obs, support_filter=0.5)
+
+
+def test_layer_norm_runs_in_q_and_is_refused_as_plain_layers(cartpole, tmp_path):
+    run = gladius.train(
+        cartpole.dataset, backend="cpu", seeds=1, out=tmp_path / "normed", force=True,
+        iters=100, layer_norm=True, verbose=False, hidden=[16, 16], batch=64, log_every=50,
+    )
+    model = run.load()
+    obs = observations(20)
+    q = model.q(obs)
+    assert q.shape == (20, 2) and np.all(np.isfinite(q))
+    np.testing.assert_array_equal(model.act(obs), np.argmax(q, axis=1))
+    with pytest.raises(ValueError, match="layer norm"):
+        model.layers()
+    with pytest.raises(ValueError, match="layer norm"):
+        model.layers(0, "xi")
