@@ -1,5 +1,6 @@
 #include "host/cli/cli_parsing.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -69,6 +70,29 @@ std::vector<float> parse_number_list(const std::string& text, const std::string&
 }
 
 }  // namespace
+
+std::vector<int> parse_replica_selection(const std::string& text, const std::string& flag,
+                                         int replicas, const std::string& holder) {
+  std::vector<int> selected;
+  if (text == "all") {
+    for (int r = 0; r < replicas; ++r) selected.push_back(r);
+    return selected;
+  }
+  for (const std::string& part : split(text)) {
+    int r = -1;
+    if (!parse_exactly(part, r) || r < 0 || r >= replicas) {
+      throw std::invalid_argument(flag + ": '" + part + "' is not a replica of " + holder +
+                                  ", which holds replicas 0.." + std::to_string(replicas - 1) +
+                                  "; pass replica numbers separated by commas, or all");
+    }
+    if (std::find(selected.begin(), selected.end(), r) != selected.end()) {
+      throw std::invalid_argument(flag + " names replica " + std::to_string(r) + " twice");
+    }
+    selected.push_back(r);
+  }
+  if (selected.empty()) throw std::invalid_argument(flag + " needs at least one replica");
+  return selected;
+}
 
 std::vector<float> parse_positive_list(const std::string& text, const std::string& flag) {
   return parse_number_list(text, flag, false);

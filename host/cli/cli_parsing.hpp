@@ -18,4 +18,9 @@ std::vector<float> parse_nonnegative_list(const std::string& text, const std::st
 std::vector<std::optional<float>> parse_number_or_auto_list(const std::string& text,
                                                             const std::string& flag);
 
+// "all" (0 .. replicas - 1) or distinct replica numbers "0,2,3" of `holder` (named in the
+// message), each in [0, replicas). Throws naming `flag`.
+std::vector<int> parse_replica_selection(const std::string& text, const std::string& flag,
+                                         int replicas, const std::string& holder);
+
 }  // namespace gladius::cli

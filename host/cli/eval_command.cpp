@@ -16,6 +16,7 @@
 #include "gladius/checkpoint.hpp"
 #include "gladius/envs.hpp"
 #include "gladius/evaluation.hpp"
+#include "host/cli/cli_parsing.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/number_options.hpp"
 #include "host/cli/replica_checkpoint.hpp"
@@ -32,39 +33,6 @@ struct EvalOptions {
   std::optional<float> lambda, support_filter;
   bool json = false;
 };
-
-// --ensemble: "all" or distinct replica numbers "0,2,3", each checked against the checkpoint's
-// replica count.
-std::vector<int> ensemble_members(const std::string& text, int replicas, const std::string& file) {
-  std::vector<int> members;
-  if (text == "all") {
-    for (int r = 0; r < replicas; ++r) members.push_back(r);
-    return members;
-  }
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', start), text.size());
-    const std::string item = text.substr(start, comma - start);
-    std::size_t used = 0;
-    int r = -1;
-    try {
-      r = std::stoi(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (item.empty() || used != item.size() || r < 0 || r >= replicas) {
-      throw std::invalid_argument("--ensemble: '" + item + "' is not a replica of " + file +
-                                  ", which holds replicas 0.." + std::to_string(replicas - 1) +
-                                  "; pass replica numbers separated by commas, or all");
-    }
-    if (std::find(members.begin(), members.end(), r) != members.end()) {
-      throw std::invalid_argument("--ensemble names replica " + std::to_string(r) + " twice");
-    }
-    members.push_back(r);
-    start = comma + 1;
-  }
-  return members;
-}
 
 void run_eval(const EvalOptions& o) {
   if (o.episodes < 1) throw std::invalid_argument("--episodes must be at least 1");
@@ -94,8 +62,9 @@ void run_eval(const EvalOptions& o) {
     // An ensemble acts on the mean Q of its members (their acting networks); the first member
     // stands in for the others wherever one replica's settings are needed.
     const std::vector<int> members =
-        o.ensemble.empty() ? std::vector<int>{o.replica.value_or(0)}
-                           : ensemble_members(o.ensemble, c.replicas(), file.string());
+        o.ensemble.empty()
+            ? std::vector<int>{o.replica.value_or(0)}
+            : parse_replica_selection(o.ensemble, "--ensemble", c.replicas(), file.string());
     const int replica = members.front();
     std::vector<float> q_params;
     for (int m : members) {

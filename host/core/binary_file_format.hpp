@@ -59,11 +59,7 @@ inline MlpSpec mlp_spec_from_json(const nlohmann::json& j) {
         json_integer<int>(nlohmann::json{{key, hidden[i]}}, key, 1, MlpSpec::kMaxWidth));
   }
   s.output_dim = json_integer<int>(j, "output_dim", 1, kMaxDim);
-  if (j.contains("layer_norm")) {
-    if (!j.at("layer_norm").is_boolean())
-      throw std::invalid_argument("layer_norm must be true or false");
-    s.layer_norm = j.at("layer_norm").get<bool>();
-  }
+  optional_json_bool(j, "layer_norm", s.layer_norm);
   s.validate();
   return s;
 }

@@ -65,11 +65,7 @@ TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
     c.hidden.push_back(json_integer<int>(nlohmann::json{{key, hidden[i]}}, key, 1, kInt));
   }
   // Layer norm came later: a record without it ran plain networks.
-  if (j.is_object() && j.contains("layer_norm")) {
-    if (!j.at("layer_norm").is_boolean())
-      throw std::invalid_argument("layer_norm must be true or false");
-    c.layer_norm = j.at("layer_norm").get<bool>();
-  }
+  optional_json_bool(j, "layer_norm", c.layer_norm);
   c.init_gain = json_float(j, "init_gain");
   c.adam.beta1 = json_float(j, "adam_beta1");
   c.adam.beta2 = json_float(j, "adam_beta2");
@@ -89,21 +85,15 @@ TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
     auto optional_float = [&](const char* key, float& out) {
       if (entry.is_object() && entry.contains(key)) out = json_float(entry, key);
     };
-    auto optional_bool = [&](const char* key, bool& out) {
-      if (!entry.is_object() || !entry.contains(key)) return;
-      if (!entry.at(key).is_boolean())
-        throw std::invalid_argument(std::string(key) + " must be true or false");
-      out = entry.at(key).get<bool>();
-    };
     optional_float("debias_weight", r.debias_weight);
     optional_float("huber", r.huber);
-    optional_bool("abs_residual", r.abs_residual);
+    optional_json_bool(entry, "abs_residual", r.abs_residual);
     optional_float("grad_clip", r.grad_clip);
     optional_float("weight_decay", r.weight_decay);
     optional_float("lr_decay", r.lr_decay);
     optional_float("init_bias", r.init_bias);
-    optional_bool("init_bias_from_data", r.init_bias_from_data);
-    optional_bool("average_q", r.average_q);
+    optional_json_bool(entry, "init_bias_from_data", r.init_bias_from_data);
+    optional_json_bool(entry, "average_q", r.average_q);
     optional_float("support_filter", r.support_filter);
     c.replicas.push_back(r);
   }

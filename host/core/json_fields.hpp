@@ -91,6 +91,15 @@ inline nlohmann::json float_json(float v) {
   return shortest;
 }
 
+// A member that later formats added: `out` keeps its default when `object` lacks `key`, and a
+// present value must be true or false.
+inline void optional_json_bool(const nlohmann::json& object, const std::string& key, bool& out) {
+  if (!object.is_object() || !object.contains(key)) return;
+  const nlohmann::json& value = object.at(key);
+  if (!value.is_boolean()) throw std::invalid_argument(key + " must be true or false");
+  out = value.get<bool>();
+}
+
 inline std::string json_string(const nlohmann::json& object, const std::string& key) {
   const nlohmann::json& value = json_member(object, key);
   if (!value.is_string()) throw std::invalid_argument(key + " must be a string");

@@ -33,7 +33,7 @@ std::string MlpSpec::describe() const {
   std::string s = std::to_string(input_dim);
   for (int h : hidden) s += "-" + std::to_string(h);
   s += "-" + std::to_string(output_dim);
-  return layer_norm && !hidden.empty() ? s + " layer-norm" : s;
+  return normalizes() ? s + " layer-norm" : s;
 }
 
 MlpLayout::MlpLayout(MlpSpec spec) : spec_(std::move(spec)) {

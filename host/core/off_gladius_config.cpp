@@ -102,11 +102,7 @@ const TomlKey<OffGladiusConfig> kConfigKeys[] = {
                                       "model)");
      }},
     {"layer_norm",
-     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
-       const auto v = t.table().get_as<bool>(k);
-       if (!v) t.fail(k, "must be true or false");
-       c.layer_norm = *v;
-     }},
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.layer_norm = t.boolean(k); }},
     {"init_gain",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.init_gain = t.real(k); }},
     {"log_every",
@@ -153,11 +149,7 @@ const TomlKey<ReplicaConfig> kReplicaKeys[] = {
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.debias_weight = t.real(k); }},
     {"huber", [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.huber = t.real(k); }},
     {"abs_residual",
-     [](const TomlTable& t, const char* k, ReplicaConfig& r) {
-       const auto v = t.table().get_as<bool>(k);
-       if (!v) t.fail(k, "must be true or false");
-       r.abs_residual = *v;
-     }},
+     [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.abs_residual = t.boolean(k); }},
     {"grad_clip",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.grad_clip = t.real(k); }},
     {"weight_decay",
@@ -165,11 +157,7 @@ const TomlKey<ReplicaConfig> kReplicaKeys[] = {
     {"lr_decay",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.lr_decay = t.real(k); }},
     {"average_q",
-     [](const TomlTable& t, const char* k, ReplicaConfig& r) {
-       const auto v = t.table().get_as<bool>(k);
-       if (!v) t.fail(k, "must be true or false");
-       r.average_q = *v;
-     }},
+     [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.average_q = t.boolean(k); }},
     {"support_filter",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.support_filter = t.real(k); }},
     {"init_bias",

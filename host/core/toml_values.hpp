@@ -50,6 +50,12 @@ class TomlTable {
     return checked_float(key, *v);
   }
 
+  bool boolean(const std::string& key) const {
+    const auto v = table_->get_as<bool>(key);
+    if (!v) fail(key, "must be true or false");
+    return *v;
+  }
+
   std::string string(const std::string& key) const {
     const auto v = table_->get_as<std::string>(key);
     if (!v) fail(key, "must be a string, found " + kind(key));

@@ -52,7 +52,7 @@ void require_fused_width(const char* operation, const char* name, int width) {
 // The kernels' shape table, refusing what the fused path cannot hold.
 kernels::MlpShape fused_shape(const char* operation, const MlpLayout& layout) {
   const MlpSpec& spec = layout.spec();
-  if (spec.layer_norm && !spec.hidden.empty())
+  if (spec.normalizes())
     bad_argument(operation,
                  "the layout has layer norm, which the CUDA kernels do not run yet; train it "
                  "with --backend cpu, or without --layer-norm");

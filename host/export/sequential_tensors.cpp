@@ -9,7 +9,7 @@ namespace gladius {
 std::vector<ExportedTensor> sequential_tensors(const MlpSpec& spec,
                                                const std::vector<float>& params) {
   const MlpLayout layout(spec);
-  if (spec.layer_norm && !spec.hidden.empty()) {
+  if (spec.normalizes()) {
     throw std::invalid_argument("sequential_tensors: the " + spec.describe() +
                                 " network has layer norm, which the export (a plain "
                                 "nn.Sequential of Linear and ReLU) cannot express yet");

@@ -30,6 +30,8 @@ struct MlpSpec {
   // "8-128-128-4" style description, used in logs and checkpoints.
   std::string describe() const;
   bool operator==(const MlpSpec&) const = default;
+  // Whether any layer is normalised: layer_norm with at least one hidden layer.
+  bool normalizes() const { return layer_norm && !hidden.empty(); }
 
   static constexpr int kMaxWidth = 4096;
   // As torch.nn.LayerNorm's default.

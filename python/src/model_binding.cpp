@@ -134,7 +134,7 @@ class Model {
     const NetworkState& n =
         network.empty() ? checkpoint_.acting_network() : checkpoint_.state.network(network);
     const MlpLayout layout(n.spec);
-    if (n.spec.layer_norm && !n.spec.hidden.empty()) {
+    if (n.spec.normalizes()) {
       // (W, b) pairs describe a plain ReLU MLP: without the gains and the normalisation they
       // would rebuild a network that computes something else.
       throw std::invalid_argument("network '" + n.name + "' (" + n.spec.describe() +
