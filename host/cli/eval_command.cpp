@@ -60,11 +60,18 @@ void run_eval(const EvalOptions& o) {
     const NetworkState& acting = c.acting_network();
     check_q_network_fits(acting.spec, o.env, file.string());
     // An ensemble acts on the mean Q of its members (their acting networks); the first member
-    // stands in for the others wherever one replica's settings are needed.
-    const std::vector<int> members =
-        o.ensemble.empty()
-            ? std::vector<int>{o.replica.value_or(0)}
-            : parse_replica_selection(o.ensemble, "--ensemble", c.replicas(), file.string());
+    // stands in for the others wherever one replica's settings are needed. A run trained with
+    // --ensemble K acts as its first K replicas unless a flag says otherwise, as its training
+    // evaluations did.
+    const int trained_members = c.common().ensemble;
+    std::vector<int> members;
+    if (!o.ensemble.empty()) {
+      members = parse_replica_selection(o.ensemble, "--ensemble", c.replicas(), file.string());
+    } else if (o.replica || trained_members == 1) {
+      members = {o.replica.value_or(0)};
+    } else {
+      for (int m = 0; m < trained_members; ++m) members.push_back(m);
+    }
     const int replica = members.front();
     std::vector<float> q_params;
     for (int m : members) {
@@ -98,7 +105,7 @@ void run_eval(const EvalOptions& o) {
         make_q_policy(*backend, MlpLayout(acting.spec), q_params, parse_q_policy_kind(o.policy),
                       lambda, slots, filter ? &*filter : nullptr, static_cast<int>(members.size()));
     std::string which = "replica " + std::to_string(replica);
-    if (!o.ensemble.empty()) {
+    if (!o.ensemble.empty() || members.size() > 1) {
       which = "replicas ";
       for (std::size_t i = 0; i < members.size(); ++i)
         which += (i ? "," : "") + std::to_string(members[i]);
@@ -153,7 +160,9 @@ void register_eval_command(CLI::App& app) {
   add_number_option(cmd, "--episodes", o->episodes, "Episodes to run (default 10)");
   add_number_option(cmd, "--seed", o->seed, "Episode i starts from reset(seed + i) (default 0)");
   cmd->add_option("--checkpoint", o->checkpoint, "Checkpoint file, or a run folder (its latest)");
-  add_number_option(cmd, "--replica", o->replica, "Which replica of the checkpoint (default 0)");
+  add_number_option(cmd, "--replica", o->replica,
+                    "Which replica of the checkpoint acts, alone (default 0; a run trained "
+                    "with --ensemble K: its first K replicas together)");
   cmd->add_option("--ensemble", o->ensemble,
                   "Act on the mean Q of these replicas of the checkpoint (comma-separated, or "
                   "all), instead of one replica's Q; lambda and the behaviour filter are the "

@@ -23,6 +23,7 @@
 #include "host/cli/child_process.hpp"
 #include "host/cli/commands.hpp"
 #include "host/cli/curve_plotting.hpp"
+#include "host/cli/number_options.hpp"
 #include "host/cli/progress_printer.hpp"
 #include "host/cli/reproduce_plan.hpp"
 #include "host/cli/reproduce_results.hpp"
@@ -44,6 +45,7 @@ struct ReproduceOptions {
   std::string algos = "paper,stable,cql,optidice";
   std::string backend, behavior = "ppo";
   std::optional<int> seeds, jobs;
+  int ensemble = 1;
   std::uint64_t data_seed = 0;
   bool quick = false, force = false, require_plots = false;
 };
@@ -83,6 +85,8 @@ ReproduceSettings settings_from(const ReproduceOptions& o) {
   s.quick = o.quick;
   s.seeds = o.seeds.value_or(o.quick ? 2 : 5);
   if (s.seeds < 1) throw std::invalid_argument("--seeds must be at least 1");
+  if (o.ensemble < 1) throw std::invalid_argument("--ensemble must be at least 1");
+  s.ensemble = o.ensemble;
   check_behavior(o.behavior, s.envs);
   s.behavior = o.behavior;
   s.data_seed = o.data_seed;
@@ -147,8 +151,11 @@ std::string describe_settings(const ReproduceSettings& s, const ReproduceScale& 
     << scale.behavior_transitions << " behaviour ("
     << (s.behavior == "ppo" ? "PPO policy of gladius ppo, 30% random actions" : s.behavior)
     << ") + " << scale.random_transitions << " uniform-random transitions, data seed "
-    << s.data_seed << "; " << s.seeds << " seeds per run as replicas, evaluated every "
-    << scale.eval_every << " iterations over " << scale.eval_episodes
+    << s.data_seed << "; " << s.seeds << " seeds per run as replicas"
+    << (s.ensemble > 1 ? ", each an ensemble of " + std::to_string(s.ensemble) +
+                             " replicas that differ in their seed and act on their mean Q"
+                       : std::string())
+    << ", evaluated every " << scale.eval_every << " iterations over " << scale.eval_episodes
     << " greedy episodes; backend " << s.backend
     << ". paper, stable and authors are Off-GLADIUS (gladius train --preset NAME).";
   return d.str();
@@ -159,9 +166,16 @@ nlohmann::json plan_record(const ReproduceSettings& s, const ReproducePlan& plan
   for (const Task& t : plan.tasks) {
     tasks.push_back({{"name", t.name}, {"args", t.args}, {"log", t.log.string()}});
   }
-  return {{"envs", s.envs},       {"algos", s.algos},       {"seeds", s.seeds},
-          {"backend", s.backend}, {"behavior", s.behavior}, {"data_seed", s.data_seed},
-          {"quick", s.quick},     {"jobs", jobs},           {"tasks", tasks}};
+  return {{"envs", s.envs},
+          {"algos", s.algos},
+          {"seeds", s.seeds},
+          {"ensemble", s.ensemble},
+          {"backend", s.backend},
+          {"behavior", s.behavior},
+          {"data_seed", s.data_seed},
+          {"quick", s.quick},
+          {"jobs", jobs},
+          {"tasks", tasks}};
 }
 
 // Renders the curves; a missing matplotlib fails the command only under --require-plots.
@@ -244,6 +258,9 @@ void register_reproduce_command(CLI::App& app) {
                   "Comma-separated: paper, stable, authors (Off-GLADIUS presets), cql, optidice "
                   "(default paper,stable,cql,optidice)");
   cmd->add_option("--seeds", o->seeds, "Seeds per run, trained as replicas (default 5; 2 --quick)");
+  add_number_option(cmd, "--ensemble", o->ensemble,
+                    "K: every seed of every algorithm is K replicas that differ in their seed "
+                    "and act on their mean Q (gladius train --ensemble; default 1)");
   cmd->add_option("--backend", o->backend,
                   "cuda or cpu for the training runs (default cuda when a GPU is usable; cpu "
                   "with --quick)")

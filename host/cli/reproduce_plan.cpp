@@ -155,6 +155,9 @@ ReproducePlan plan_reproduction(const ReproduceSettings& s, const fs::path& out)
       if (scale.batch > 0) {
         train.args.insert(train.args.end(), {"--batch", std::to_string(scale.batch)});
       }
+      if (s.ensemble > 1) {
+        train.args.insert(train.args.end(), {"--ensemble", std::to_string(s.ensemble)});
+      }
       plan.runs.push_back({plan.tasks.size(), env, name, run_dir});
       plan.tasks.push_back(std::move(train));
     }

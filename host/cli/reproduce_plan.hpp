@@ -42,6 +42,7 @@ std::vector<std::string> parse_name_list(const std::string& text,
 struct ReproduceSettings {
   std::vector<std::string> envs, algos;
   int seeds = 5;
+  int ensemble = 1;  // replicas per seed that act as one policy (gladius train --ensemble)
   std::string backend = "cuda";
   std::string behavior = "ppo";  // or "heuristic:EPS"
   std::uint64_t data_seed = 0;

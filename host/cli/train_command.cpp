@@ -182,8 +182,18 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
         "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay, --lr-decay, "
         "--init-bias and --average-q are Off-GLADIUS options; they need --algo off-gladius");
   }
-  const bool grid =
-      !o.lr_q.empty() || !o.lr_xi.empty() || !o.lambda.empty() || o.seeds || o.seed || stab.any;
+  // --ensemble K makes each run of the grid K replicas that differ in their seed only, unless
+  // the config file lists the replicas itself (then they are grouped as listed).
+  if (o.ensemble) {
+    if (*o.ensemble < 1 || *o.ensemble > TrainerConfig::kMaxEnsemble) {
+      throw std::invalid_argument("--ensemble " + std::to_string(*o.ensemble) +
+                                  " is invalid: expected a member count in [1, " +
+                                  std::to_string(TrainerConfig::kMaxEnsemble) + "]");
+    }
+    c.ensemble = *o.ensemble;
+  }
+  const bool grid = !o.lr_q.empty() || !o.lr_xi.empty() || !o.lambda.empty() || o.seeds || o.seed ||
+                    stab.any || (o.ensemble && c.replicas.size() == 1);
   if (grid) {
     const auto lr_q =
         o.lr_q.empty() ? std::vector<float>{base.lr_q} : parse_positive_list(o.lr_q, "--lr-q");
@@ -192,13 +202,23 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
     const auto lambda = o.lambda.empty() ? std::vector<float>{base.lambda}
                                          : parse_positive_list(o.lambda, "--lambda");
     const std::uint64_t first_seed = o.seed.value_or(base.seed);
-    const int seeds = o.seeds.value_or(1);
-    if (seeds < 1) throw std::invalid_argument("--seeds must be at least 1");
-    if (first_seed >
-        std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(seeds - 1)) {
-      throw std::invalid_argument("--seed " + std::to_string(first_seed) + " with --seeds " +
-                                  std::to_string(seeds) + " runs past the largest seed, " +
-                                  std::to_string(std::numeric_limits<std::uint64_t>::max()));
+    if (o.seeds.value_or(1) < 1) throw std::invalid_argument("--seeds must be at least 1");
+    // An ensemble's members take consecutive seeds: run g's are first + g K .. first + g K + K - 1.
+    const std::uint64_t seeds =
+        static_cast<std::uint64_t>(o.seeds.value_or(1)) * static_cast<std::uint64_t>(c.ensemble);
+    if (seeds > static_cast<std::uint64_t>(std::numeric_limits<int>::max())) {
+      throw std::invalid_argument(
+          "--seeds " + std::to_string(o.seeds.value_or(1)) + " with --ensemble " +
+          std::to_string(c.ensemble) + " asks for more than " +
+          std::to_string(std::numeric_limits<int>::max()) + " seeds per configuration");
+    }
+    if (first_seed > std::numeric_limits<std::uint64_t>::max() - (seeds - 1)) {
+      throw std::invalid_argument(
+          "--seed " + std::to_string(first_seed) + " with --seeds " +
+          std::to_string(o.seeds.value_or(1)) +
+          (c.ensemble > 1 ? " and --ensemble " + std::to_string(c.ensemble) : std::string()) +
+          " runs past the largest seed, " +
+          std::to_string(std::numeric_limits<std::uint64_t>::max()));
     }
     // Each list multiplies the grid; the first expanded varies slowest, the seed fastest.
     std::vector<ReplicaConfig> replicas = {base};
@@ -229,7 +249,7 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
       r.init_bias = v.value_or(0.0f);
     });
     std::vector<std::uint64_t> seed_list;
-    for (int s = 0; s < seeds; ++s) seed_list.push_back(first_seed + static_cast<std::uint64_t>(s));
+    for (std::uint64_t s = 0; s < seeds; ++s) seed_list.push_back(first_seed + s);
     expand(seed_list, [](ReplicaConfig& r, std::uint64_t v) { r.seed = v; });
     c.replicas = std::move(replicas);
   }
@@ -427,9 +447,12 @@ void check_eval_env(const TrainOptions& o, const Dataset& data, const MinariMeta
   parse_q_policy_kind(o.eval_policy);
 }
 
-EvalRow eval_row(const std::vector<EvaluationSummary>& summaries) {
+// Per replica: an ensemble's result on its first member's row (summaries_by_replica).
+EvalRow eval_row(const std::vector<EvaluationSummary>& per_policy, int members) {
   EvalRow row;
-  for (const EvaluationSummary& s : summaries) row.push_back(EvalResult{s.mean, s.std});
+  for (const std::optional<EvaluationSummary>& s : cli::summaries_by_replica(per_policy, members)) {
+    row.push_back(s ? std::optional<EvalResult>(EvalResult{s->mean, s->std}) : std::nullopt);
+  }
   return row;
 }
 
@@ -492,7 +515,7 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
   std::optional<LogPointRow> pending;
   // Writes, prints and checks one row, waiting for its evaluation if that still runs.
   auto emit = [&](LogPointRow& row) {
-    if (row.running.valid()) row.eval = eval_row(row.running.get());
+    if (row.running.valid()) row.eval = eval_row(row.running.get(), config.ensemble);
     const TrainingMetrics& m = row.metrics;
     const EvalRow& eval = row.eval;
     try {
@@ -512,6 +535,9 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
     if (eval[0]) {
       log_out << "  eval_return " << eval[0]->mean << " +- " << eval[0]->std << " ("
               << o.eval_policy;
+      if (config.ensemble > 1) {
+        log_out << " on the mean Q of replicas 0-" << config.ensemble - 1;
+      }
       // The evaluation acts through the behaviour filter where the replica has one.
       if (const float tau = config.replicas[0].support_filter; tau > 0) {
         log_out << " within the behaviour filter " << tau;
@@ -567,7 +593,8 @@ void train_and_log(const TrainOptions& o, Backend& backend, Trainer& trainer, co
                                               o.eval_episodes, o.eval_seed);
         } else {
           row.eval = eval_row(
-              cli::evaluate_snapshot(snapshot, o.env, eval_kind, o.eval_episodes, o.eval_seed));
+              cli::evaluate_snapshot(snapshot, o.env, eval_kind, o.eval_episodes, o.eval_seed),
+              config.ensemble);
         }
       }
       if (row.running.valid()) {
@@ -951,6 +978,11 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
                     "return-to-go instead of the Bellman target (default 0: none)");
   add_number_option(&cmd, "--seed", o.seed, "Seed (first seed with --seeds)");
   add_number_option(&cmd, "--seeds", o.seeds, "Train this many seeds at once as replicas");
+  add_number_option(&cmd, "--ensemble", o.ensemble,
+                    "K: each run is K replicas that differ in their seed only (--seeds S trains "
+                    "S x K), and evaluations act on the mean of their K Q networks; the run's "
+                    "return is on its first replica's metrics row (default 1: every replica "
+                    "acts alone)");
   add_number_option(&cmd, "--log-every", o.log_every, "Iterations between metric reads");
   cmd.add_option("--metrics-format", o.metrics_format, "csv or jsonl");
   cmd.add_option("--env", o.env,

@@ -35,7 +35,7 @@ struct TrainOptions {
   int eval_episodes = 10;
   std::uint64_t eval_seed = 0;
   std::optional<std::int64_t> iterations, log_every, average_window, mc_warm_start;
-  std::optional<int> xi_steps, batch, seeds, layer_norm;
+  std::optional<int> xi_steps, batch, seeds, layer_norm, ensemble;
   std::optional<float> gamma, schedule_c2;
   std::optional<std::uint64_t> seed;
   bool force = false;

@@ -37,7 +37,8 @@ nlohmann::json trainer_config_to_json(const TrainerConfig& c) {
           {"adam_beta2", float_json(c.adam.beta2)},
           {"adam_eps", float_json(c.adam.eps)},
           {"log_every", c.log_every},
-          {"replicas", replicas}};
+          {"replicas", replicas},
+          {"ensemble", c.ensemble}};
 }
 
 nlohmann::json config_to_json(const OffGladiusConfig& c) {
@@ -96,6 +97,10 @@ TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
     optional_json_bool(entry, "average_q", r.average_q);
     optional_float("support_filter", r.support_filter);
     c.replicas.push_back(r);
+  }
+  // Seed ensembles came later: a record without them evaluated every replica alone.
+  if (j.contains("ensemble")) {
+    c.ensemble = json_integer<int>(j, "ensemble", std::numeric_limits<int>::min(), kInt);
   }
   return c;
 }

@@ -103,6 +103,10 @@ const TomlKey<OffGladiusConfig> kConfigKeys[] = {
      }},
     {"layer_norm",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.layer_norm = t.boolean(k); }},
+    {"ensemble",
+     [](const TomlTable& t, const char* k, OffGladiusConfig& c) {
+       c.ensemble = t.integer<int>(k, 1, OffGladiusConfig::kMaxEnsemble);
+     }},
     {"init_gain",
      [](const TomlTable& t, const char* k, OffGladiusConfig& c) { c.init_gain = t.real(k); }},
     {"log_every",
@@ -230,7 +234,18 @@ OffGladiusConfig load_config_toml(const std::filesystem::path& file, OffGladiusC
       base.replicas.push_back(read_replica_table(replica, top));
     }
   } else {
-    base.replicas = {top};
+    // ensemble = K without [[replica]] tables: the one run is K members with consecutive seeds,
+    // as --ensemble K makes it.
+    base.replicas.clear();
+    for (int m = 0; m < base.ensemble; ++m) {
+      if (top.seed > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(m)) {
+        throw std::invalid_argument(where + ": seed " + std::to_string(top.seed) +
+                                    " with ensemble = " + std::to_string(base.ensemble) +
+                                    " runs past the largest seed");
+      }
+      base.replicas.push_back(top);
+      base.replicas.back().seed = top.seed + static_cast<std::uint64_t>(m);
+    }
   }
   try {
     base.validate();

@@ -2,6 +2,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 
 #include "gladius/mlp.hpp"
 #include "gladius/trainer_config.hpp"
@@ -53,6 +54,40 @@ void TrainerConfig::validate() const {
     check(std::isfinite(r.support_filter) && r.support_filter >= 0 && r.support_filter <= 1,
           prefix + "support_filter", str(r.support_filter),
           "a threshold in [0, 1] of the behaviour filter (0: off)");
+  }
+  check_ensembles();
+}
+
+void TrainerConfig::check_ensembles() const {
+  const std::size_t n = replicas.size();
+  check(ensemble >= 1 && ensemble <= kMaxEnsemble && static_cast<std::size_t>(ensemble) <= n &&
+            n % static_cast<std::size_t>(ensemble) == 0,
+        "ensemble", str(ensemble),
+        "a member count that divides the " + str(n) +
+            " replicas (with --seeds S, --ensemble K trains S x K replicas)");
+  const auto k = static_cast<std::size_t>(ensemble);
+  for (std::size_t first = 0; first < n; first += k) {
+    for (std::size_t m = first + 1; m < first + k; ++m) {
+      ReplicaConfig alike = replicas[m];
+      alike.seed = replicas[first].seed;
+      if (!(alike == replicas[first])) {
+        throw std::invalid_argument(
+            "ensemble = " + str(ensemble) + ": replicas " + str(first) + " and " + str(m) +
+            " act as one policy but differ in more than their seed; the members of an "
+            "ensemble are consecutive replicas alike in every setting but the seed");
+      }
+    }
+    std::unordered_map<std::uint64_t, std::size_t> member_of_seed;
+    for (std::size_t m = first; m < first + k; ++m) {
+      const auto [it, fresh] = member_of_seed.emplace(replicas[m].seed, m);
+      if (!fresh) {
+        throw std::invalid_argument("ensemble = " + str(ensemble) + ": replicas " +
+                                    str(it->second) + " and " + str(m) +
+                                    " of one ensemble share the seed " + str(replicas[m].seed) +
+                                    " and would train the same networks; give each member its "
+                                    "own seed");
+      }
+    }
   }
 }
 

@@ -274,9 +274,9 @@ std::unique_ptr<BatchPolicy> make_replica_q_policy(Backend& backend, const MlpLa
                                                    std::span<const float> q_params,
                                                    QPolicyKind kind, std::vector<float> lambdas,
                                                    int slots_per_replica,
-                                                   const SupportFilter* filter) {
+                                                   const SupportFilter* filter, int members) {
   return std::make_unique<QPolicy>(backend, layout, q_params, kind, std::move(lambdas),
-                                   slots_per_replica, filter, 1);
+                                   slots_per_replica, filter, members);
 }
 
 }  // namespace gladius

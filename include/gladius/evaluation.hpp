@@ -70,12 +70,16 @@ std::unique_ptr<BatchPolicy> make_q_policy(Backend& backend, const MlpLayout& la
 // The policies of R = lambdas.size() Q networks at once: q_params holds R x layout.stride()
 // host floats, and slot s acts for replica s / slots_per_replica (with that replica's lambda).
 // Every act() is one forward over all R x slots_per_replica slots; each replica's actions are
-// exactly those of make_q_policy with its own parameters. For evaluate_replica_policies.
+// exactly those of make_q_policy with its own parameters. For evaluate_replica_policies. With
+// members = M > 1, each of the R policies is an ensemble: q_params holds R x M networks, policy
+// r's members being networks r x M .. r x M + M - 1, and policy r acts exactly as make_q_policy
+// with those M members (the filter then holds one behaviour network and tau per policy).
 std::unique_ptr<BatchPolicy> make_replica_q_policy(Backend& backend, const MlpLayout& layout,
                                                    std::span<const float> q_params,
                                                    QPolicyKind kind, std::vector<float> lambdas,
                                                    int slots_per_replica,
-                                                   const SupportFilter* filter = nullptr);
+                                                   const SupportFilter* filter = nullptr,
+                                                   int members = 1);
 
 // Runs one gladius::Policy (gladius/policies.hpp) per slot, made by make_policy(spec, env_id,
 // episode seed) at the start of every episode: "random", "heuristic", "heuristic:EPS".

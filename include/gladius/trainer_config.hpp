@@ -4,6 +4,7 @@
 // (OffGladiusConfig, CqlConfig, OptiDiceConfig).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -66,9 +67,21 @@ struct TrainerConfig {
   // One entry per replica; the defaults are one run with seed 0. (Sized, not brace-initialised:
   // GCC 12 warns that an initializer_list member default of a base class may be uninitialised.)
   std::vector<ReplicaConfig> replicas = std::vector<ReplicaConfig>(1);
+  // Seed ensembles (docs/DESIGN.md section 12.9): each K = `ensemble` consecutive replicas,
+  // alike in every setting but the seed, act as one policy, on the mean of their K acting Q
+  // networks, wherever a run is evaluated. 1 (the paper): every replica acts alone. Changes
+  // acting only, never what any network trains.
+  int ensemble = 1;
+
+  // The policies a run's evaluations act with: replicas.size() / ensemble.
+  std::size_t acting_policies() const {
+    return replicas.size() / static_cast<std::size_t>(ensemble);
+  }
 
   // Throws std::invalid_argument naming the field, its value and the accepted range.
   void validate() const;
+  // The part of validate() that checks `ensemble` against the replicas.
+  void check_ensembles() const;
   // Throws std::invalid_argument when the config asks for an Off-GLADIUS-only option that
   // `algo` (its name, for the message) does not have: layer_norm, average_q, support_filter.
   void refuse_off_gladius_options(const char* algo) const;
@@ -78,6 +91,8 @@ struct TrainerConfig {
   static constexpr int kMaxBatch = 1 << 24;
   static constexpr std::int64_t kMaxRowsPerIteration = std::int64_t{1} << 30;
   static constexpr std::int64_t kMaxIterations = std::int64_t{1} << 40;
+  // More members than any evaluation could run side by side.
+  static constexpr int kMaxEnsemble = 1 << 16;
 };
 
 }  // namespace gladius

@@ -101,6 +101,70 @@ TEST(Config, LayerNormReadsAndRecords) {
   EXPECT_THROW(mlp_spec_from_json(spec), std::invalid_argument);
 }
 
+// ensemble: K consecutive replicas, alike but for distinct seeds, that divide the replicas; a
+// TOML key that without [[replica]] tables makes the one run K members with consecutive seeds;
+// recorded in run.json's config, absent from older records (every replica alone).
+TEST(Config, EnsembleGroupsConsecutiveReplicasAlikeButTheSeed) {
+  OffGladiusConfig c;
+  c.replicas = std::vector<ReplicaConfig>(6);
+  for (std::size_t i = 0; i < 6; ++i) c.replicas[i].seed = 10 + i;
+  c.ensemble = 3;
+  EXPECT_NO_THROW(c.validate());
+  EXPECT_EQ(c.acting_policies(), 2u);
+  auto error = [](const OffGladiusConfig& x) {
+    try {
+      x.validate();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  OffGladiusConfig uneven = c;
+  uneven.ensemble = 4;
+  EXPECT_THAT(error(uneven), HasSubstr("ensemble = 4 is invalid"));
+  EXPECT_THAT(error(uneven), HasSubstr("divides the 6 replicas"));
+  uneven.ensemble = 0;
+  EXPECT_THAT(error(uneven), HasSubstr("ensemble = 0 is invalid"));
+  OffGladiusConfig unlike = c;
+  unlike.replicas[4].lr_q = 1e-3f;  // replica 4 is a member of the second ensemble (3, 4, 5)
+  EXPECT_THAT(error(unlike), HasSubstr("replicas 3 and 4 act as one policy but differ"));
+  unlike.replicas[4].lr_q = c.replicas[4].lr_q;
+  unlike.replicas[2].support_filter = 0.5f;
+  EXPECT_THAT(error(unlike), HasSubstr("replicas 0 and 2"));
+  OffGladiusConfig twins = c;
+  twins.replicas[5].seed = twins.replicas[3].seed;
+  EXPECT_THAT(error(twins), HasSubstr("replicas 3 and 5 of one ensemble share the seed 13"));
+  twins.replicas[5].seed = twins.replicas[0].seed;  // another ensemble's seed is no twin
+  EXPECT_NO_THROW(twins.validate());
+
+  const OffGladiusConfig four =
+      load_config_toml(write_toml("gladius-ens.toml", "ensemble = 4\nseed = 7\nlr_q = 1e-3\n"));
+  EXPECT_EQ(four.ensemble, 4);
+  ASSERT_EQ(four.replicas.size(), 4u);
+  for (std::size_t m = 0; m < 4; ++m) {
+    EXPECT_EQ(four.replicas[m].seed, 7 + m);
+    EXPECT_FLOAT_EQ(four.replicas[m].lr_q, 1e-3f);
+  }
+  const OffGladiusConfig listed = load_config_toml(write_toml(
+      "gladius-ens-listed.toml", "ensemble = 2\n[[replica]]\nseed = 1\n[[replica]]\nseed = 5\n"));
+  EXPECT_EQ(listed.replicas.size(), 2u);
+  EXPECT_EQ(listed.replicas[1].seed, 5u);
+  EXPECT_THAT(error_of(write_toml("gladius-ens-odd.toml",
+                                  "ensemble = 2\n[[replica]]\nseed = 1\n[[replica]]\nseed = "
+                                  "2\n[[replica]]\nseed = 3\n")),
+              HasSubstr("divides the 3 replicas"));
+  EXPECT_THAT(error_of(write_toml("gladius-ens-zero.toml", "ensemble = 0\n")),
+              HasSubstr("ensemble"));
+
+  nlohmann::json j = config_to_json(c);
+  EXPECT_EQ(j.at("ensemble"), 3);
+  EXPECT_EQ(config_from_json(j).ensemble, 3);
+  j.erase("ensemble");
+  EXPECT_EQ(config_from_json(j).ensemble, 1);
+  j["ensemble"] = "3";
+  EXPECT_THROW(config_from_json(j), std::invalid_argument);
+}
+
 TEST(Config, ValidateNamesTheField) {
   OffGladiusConfig c;
   c.replicas = {ReplicaConfig{}, ReplicaConfig{0, 3e-4f, -1.0f, 1.0f}};

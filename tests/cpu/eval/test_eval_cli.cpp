@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "eval_test_support.hpp"
 #include "gladius/checkpoint.hpp"
@@ -185,6 +187,93 @@ TEST(EvalCli, TrainEvaluatesOnTheEvalIterations) {
   expect_user_error("train --dataset '" + data.string() + "' --out '" + (dir / "run3").string() +
                         "' --iters 5 --env LunarLander-v3",
                     dir, {"LunarLander-v3", "obs dim 8", "obs dim 4"});
+}
+
+// train --ensemble K: each of the --seeds S runs is K replicas with consecutive seeds, alike
+// otherwise; an evaluation acts on each run's mean Q and writes the result on the run's first
+// replica's row only. The final row's return is what gladius eval gives for the same members on
+// the same episodes: by default the first run's K replicas, --ensemble for another run.
+TEST(EvalCli, TrainWithAnEnsembleEvaluatesEachRunOnItsMembersMeanQ) {
+  const auto dir = test::scratch_dir();
+  const auto data = dir / "data";
+  ASSERT_EQ(test::run_cli("collect --env CartPole-v1 --behavior heuristic:0.5 --transitions 600 "
+                          "--random-transitions 400 --out '" +
+                              data.string() + "'",
+                          dir)
+                .exit_code,
+            0);
+  const auto run = dir / "run";
+  const auto r = test::run_cli("train --dataset '" + data.string() + "' --out '" + run.string() +
+                                   "' --iters 40 --log-every 40 --batch 32 --hidden 16 --env "
+                                   "CartPole-v1 --eval-every 40 --eval-episodes 3 --seed 4 "
+                                   "--seeds 2 --ensemble 3",
+                               dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("on the mean Q of replicas 0-2"), std::string::npos) << r.out;
+  const nlohmann::json config =
+      nlohmann::json::parse(test::read_text(run / "run.json")).at("config");
+  EXPECT_EQ(config.at("ensemble"), 3);
+  ASSERT_EQ(config.at("replicas").size(), 6u);
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(config.at("replicas").at(i).at("seed"), 4 + i);
+
+  std::istringstream lines(test::read_text(run / "metrics.csv"));
+  std::string line;
+  std::getline(lines, line);  // the header
+  std::vector<std::string> returns;
+  while (std::getline(lines, line)) {
+    const std::size_t std_at = line.rfind(',');
+    const std::size_t return_at = line.rfind(',', std_at - 1);
+    returns.push_back(line.substr(return_at + 1, std_at - return_at - 1));
+  }
+  ASSERT_EQ(returns.size(), 6u);  // one row per replica at iteration 40
+  for (int i : {1, 2, 4, 5}) EXPECT_EQ(returns[i], "") << "replica " << i << " is no run's first";
+  auto eval = [&](const std::string& which) {
+    const auto e = test::run_cli(
+        "eval --env CartPole-v1 --policy greedy --episodes 3 --seed 0 --json "
+        "--checkpoint '" +
+            run.string() + "'" + which,
+        dir);
+    EXPECT_EQ(e.exit_code, 0) << e.err;
+    return nlohmann::json::parse(e.out).at("mean").get<double>();
+  };
+  ASSERT_NE(returns[0], "");
+  ASSERT_NE(returns[3], "");
+  EXPECT_NEAR(std::stod(returns[0]), eval(""), 1e-3);
+  EXPECT_NEAR(std::stod(returns[0]), eval(" --ensemble 0,1,2"), 1e-3);
+  EXPECT_NEAR(std::stod(returns[3]), eval(" --ensemble 3,4,5"), 1e-3);
+  const auto alone = test::run_cli(
+      "eval --env CartPole-v1 --policy greedy --episodes 3 --replica 1 --checkpoint '" +
+          run.string() + "'",
+      dir);
+  ASSERT_EQ(alone.exit_code, 0) << alone.err;
+  EXPECT_NE(alone.out.find("of replica 1 in"), std::string::npos) << alone.out;
+  const auto whole = test::run_cli(
+      "eval --env CartPole-v1 --policy greedy --episodes 3 --checkpoint '" + run.string() + "'",
+      dir);
+  EXPECT_NE(whole.out.find("mean Q of 3 networks of replicas 0,1,2 in"), std::string::npos)
+      << whole.out;
+
+  // A grid keeps each run's members together (the seed varies fastest); misuse is one line.
+  const auto grid = dir / "grid";
+  const auto g = test::run_cli("train --dataset '" + data.string() + "' --out '" + grid.string() +
+                                   "' --iters 4 --log-every 4 --batch 32 --hidden 8 "
+                                   "--lr-q 1e-3,3e-4 --ensemble 2",
+                               dir);
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  const nlohmann::json grid_config =
+      nlohmann::json::parse(test::read_text(grid / "run.json")).at("config");
+  ASSERT_EQ(grid_config.at("replicas").size(), 4u);
+  EXPECT_EQ(grid_config.at("replicas").at(0).at("lr_q"),
+            grid_config.at("replicas").at(1).at("lr_q"));
+  EXPECT_NE(grid_config.at("replicas").at(1).at("lr_q"),
+            grid_config.at("replicas").at(2).at("lr_q"));
+  const std::string train = "train --dataset '" + data.string() + "' --iters 4 --out '";
+  expect_user_error(train + (dir / "bad0").string() + "' --ensemble 0", dir, {"--ensemble 0"});
+  expect_user_error(train + (dir / "bad1").string() + "' --ensemble 70000", dir,
+                    {"--ensemble 70000", "[1, 65536]"});
+  expect_user_error(train + (dir / "bad2").string() + "' --seed 18446744073709551614 --ensemble 3",
+                    dir, {"--ensemble 3", "runs past the largest seed"});
+  EXPECT_FALSE(fs::exists(dir / "bad0" / "metrics.csv"));
 }
 
 }  // namespace

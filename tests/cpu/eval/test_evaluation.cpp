@@ -252,6 +252,42 @@ TEST(QPolicy, EnsembleActsOnTheMembersMeanQ) {
                std::invalid_argument);
 }
 
+// Ensembles evaluated side by side (a run trained with --ensemble): policy p, the mean Q of
+// networks p M .. p M + M - 1, plays exactly the episodes those M members play as one
+// make_q_policy ensemble alone, greedy and softmax (with that policy's lambda).
+TEST(QPolicy, EnsemblesEvaluatedTogetherMatchEachAlone) {
+  auto backend = make_cpu_backend(1);
+  const MlpLayout layout(MlpSpec{4, {16}, 2});
+  constexpr int kPolicies = 2, kMembers = 3, kEpisodes = 4;
+  const std::vector<float> lambdas = {0.5f, 2.0f};
+  std::vector<float> params(kPolicies * kMembers * layout.stride());
+  for (int n = 0; n < kPolicies * kMembers; ++n)
+    orthogonal_init(layout, 90 + n, 1.0f, params.data() + n * layout.stride());
+  for (const QPolicyKind kind : {QPolicyKind::kGreedy, QPolicyKind::kSoftmax}) {
+    auto together = make_replica_q_policy(*backend, layout, params, kind, lambdas, kEpisodes,
+                                          nullptr, kMembers);
+    ASSERT_EQ(together->num_slots(), kPolicies * kEpisodes);
+    const std::vector<EvaluationSummary> all =
+        evaluate_replica_policies("CartPole-v1", *together, kPolicies, kEpisodes, 3);
+    ASSERT_EQ(all.size(), std::size_t(kPolicies));
+    for (int p = 0; p < kPolicies; ++p) {
+      const std::span<const float> members(params.data() + p * kMembers * layout.stride(),
+                                           kMembers * layout.stride());
+      auto alone =
+          make_q_policy(*backend, layout, members, kind, lambdas[p], kEpisodes, nullptr, kMembers);
+      const EvaluationSummary one = evaluate_policy("CartPole-v1", *alone, kEpisodes, 3);
+      EXPECT_EQ(all[p].returns, one.returns) << "policy " << p;
+      EXPECT_EQ(all[p].lengths, one.lengths) << "policy " << p;
+    }
+  }
+  // One policy's worth of networks too few.
+  EXPECT_THROW(make_replica_q_policy(*backend, layout,
+                                     std::span<const float>(params).first(
+                                         (kPolicies * kMembers - 1) * layout.stride()),
+                                     QPolicyKind::kGreedy, lambdas, kEpisodes, nullptr, kMembers),
+               std::invalid_argument);
+}
+
 // A softmax policy's name gives its temperature, or says that each replica has its own.
 TEST(QPolicy, SoftmaxNameSaysWhichLambda) {
   auto backend = make_cpu_backend(1);

@@ -266,7 +266,7 @@ TEST(Reproduce, ForceReplacesAnEarlierRunAndDataSeedReachesCollect) {
     const ScopedEnv python("GLADIUS_PYTHON", no_python);
     r = run_cli(
         "reproduce --quick --force --envs CartPole-v1 --algos cql "
-        "--behavior heuristic:0.3 --data-seed 7 --seeds 1 --out " +
+        "--behavior heuristic:0.3 --data-seed 7 --seeds 1 --ensemble 2 --out " +
             quoted(out),
         scratch.path());
   }
@@ -290,6 +290,14 @@ TEST(Reproduce, ForceReplacesAnEarlierRunAndDataSeedReachesCollect) {
   ASSERT_EQ(results.rows.size(), 1u);
   EXPECT_EQ(results.rows[0].at("algo"), "cql");
   EXPECT_EQ(results.rows[0].at("seeds"), "1");
+  // --ensemble 2: the one seed is two replicas acting as one policy, counted once.
+  EXPECT_EQ(nlohmann::json::parse(read_text(out / "reproduce.json")).at("ensemble"), 2);
+  const nlohmann::json trained =
+      nlohmann::json::parse(read_text(out / "CartPole-v1" / "cql" / "run.json")).at("config");
+  EXPECT_EQ(trained.at("ensemble"), 2);
+  EXPECT_EQ(trained.at("replicas").size(), 2u);
+  EXPECT_NE(read_text(out / "results.md").find("each an ensemble of 2 replicas"),
+            std::string::npos);
 
   {
     const ScopedEnv python("GLADIUS_PYTHON", no_python);
