@@ -24,7 +24,7 @@ Usage
     python3 bench/pytorch_training_reference.py --dataset DIR --seeds 10 --out ref.csv
         [--device cpu|cuda] [--iters N] [--log-every N] [--seed FIRST]
         [--eval-every N --eval-episodes E]
-        [--debias-weight B] [--huber K] [--abs-residual] [--grad-clip C]
+        [--debias-weight B] [--huber K] [--abs-residual] [--debias-cap C] [--grad-clip C]
         [--weight-decay W] [--lr-decay K]
         [--xi-steps N --lr-q X --lr-xi X --lam X --batch N --gamma X --hidden 128,128]
     python3 bench/pytorch_training_reference.py --self-test
@@ -272,6 +272,7 @@ class Hyper:
         self.lr_q, self.lr_xi, self.lam = 3e-4, 3e-3, 1.0
         self.hidden = [128, 128]
         self.debias_weight, self.huber, self.abs_residual = 1.0, 0.0, False
+        self.debias_cap = 0.0
         self.grad_clip, self.weight_decay, self.lr_decay = 0.0, 0.0, 0.0
         self.detach_next_value = False  # only the self-test's deliberately wrong variant
         for k, v in kw.items():
@@ -290,7 +291,11 @@ def descent_rows(hp, q_s, q_next, xi_s, a, r, m):
     td = rho(delta, hp.huber)
     debias = hp.gamma**2 * rho(e, hp.huber)
     row = td - hp.debias_weight * debias
-    negative = row < 0  # before any absolute value
+    negative = row < 0  # before the cap or any absolute value
+    if hp.debias_cap > 0:
+        # A row whose correction outweighs c times its TD term keeps (1 - c) times the TD term.
+        row = torch.where(hp.debias_weight * debias > hp.debias_cap * td,
+                          (1 - hp.debias_cap) * td, row)
     if hp.abs_residual:
         row = row.abs()
     return row, td, debias, e, negative
@@ -494,7 +499,11 @@ def numpy_descent_loss(params, hp, s, a, r, s2, m, xi_sa):
         v = hp.lam * (z.max() + math.log(np.exp(z - z.max()).sum()))
         delta = r[i] + hp.gamma * m[i] * v - q_s[i, a[i]]
         e = m[i] * v - xi_sa[i]
-        row = rho_np(delta) - hp.debias_weight * hp.gamma**2 * rho_np(e)
+        correction = hp.debias_weight * hp.gamma**2 * rho_np(e)
+        if hp.debias_cap > 0 and correction > hp.debias_cap * rho_np(delta):
+            total += (1 - hp.debias_cap) * rho_np(delta)
+            continue
+        row = rho_np(delta) - correction
         total += abs(row) if hp.abs_residual else row
     return total / len(a)
 
@@ -562,6 +571,8 @@ def self_test():
         "plain residual (beta 0)": {"debias_weight": 0.0},
         "huber 0.3": {"huber": 0.3},
         "abs residual": {"abs_residual": True},
+        "correction capped at half the TD term": {"debias_cap": 0.5},
+        "capped at the TD term, with huber": {"debias_cap": 1.0, "huber": 0.3},
     }
     for name, extra in variants.items():
         err = descent_gradient_error(Hyper(**tiny, **extra), data, seeds=[3, 7])
@@ -650,6 +661,8 @@ def build_parser():
     p.add_argument("--huber", type=float, default=0.0, help="kappa of rho (0: squared)")
     p.add_argument("--abs-residual", action="store_true",
                    help="per-row loss |rho(delta) - beta gamma^2 rho(e)|")
+    p.add_argument("--debias-cap", type=float, default=0.0,
+                   help="c: a row whose correction exceeds c rho(delta) takes (1 - c) rho(delta)")
     p.add_argument("--grad-clip", type=float, default=0.0, help="elementwise gradient clip")
     p.add_argument("--weight-decay", type=float, default=0.0, help="decoupled (AdamW)")
     p.add_argument("--lr-decay", type=float, default=0.0, help="k of lr / (1 + k t)")
@@ -674,6 +687,8 @@ def check_args(a):
             fail(f"--{flag.replace('_', '-')} is {getattr(a, flag)}; it must be at least 0")
     if not 0 < a.gamma <= 1:
         fail(f"--gamma is {a.gamma}; it must lie in (0, 1]")
+    if not 0 <= a.debias_cap <= 1:
+        fail(f"--debias-cap is {a.debias_cap}; it must lie in [0, 1] (0: off)")
     if a.device == "cuda" and not torch.cuda.is_available():
         fail("--device cuda: torch sees no CUDA device; use --device cpu")
 
@@ -705,7 +720,7 @@ def main():
     hp = Hyper(gamma=a.gamma, batch=a.batch, xi_steps=pick_(a.xi_steps, xi_steps),
                lr_q=pick_(a.lr_q, lr_q), lr_xi=pick_(a.lr_xi, lr_xi), lam=pick_(a.lam, lam),
                hidden=parse_hidden(a.hidden), debias_weight=a.debias_weight, huber=a.huber,
-               abs_residual=a.abs_residual, grad_clip=a.grad_clip,
+               abs_residual=a.abs_residual, debias_cap=a.debias_cap, grad_clip=a.grad_clip,
                weight_decay=a.weight_decay, lr_decay=a.lr_decay)
     iters = pick_(a.iters, iters)
     seeds = list(range(a.seed, a.seed + a.seeds))
@@ -721,7 +736,7 @@ def main():
           f"{device}: "
           f"{iters} iterations, xi_steps {hp.xi_steps}, lr_q {hp.lr_q}, lr_xi {hp.lr_xi}, "
           f"lambda {hp.lam}, beta {hp.debias_weight}, huber {hp.huber}, "
-          f"abs {hp.abs_residual}, clip {hp.grad_clip}, wd {hp.weight_decay}, "
+          f"abs {hp.abs_residual}, cap {hp.debias_cap}, clip {hp.grad_clip}, wd {hp.weight_decay}, "
           f"lr_decay {hp.lr_decay}", flush=True)
     partial = out.with_name(out.name + ".partial")
     start = time.time()

@@ -46,7 +46,10 @@ fi
 # the iterate average or a larger batch holds such a policy to the run's end. ll-avg and acro-avg
 # put the iterate average of §2.7 (window 2500, which on two seeds raised the mid-run policies of
 # three quarters of the correction by 75 and 114 on average) against the last iterate on 5 seeds
-# of both environments, at full and three quarters of the correction.
+# of both environments, at full and three quarters of the correction. ll-cap and acro-cap
+# follow §2.13, where the LunarLander seeds that collapsed on the device were those whose share
+# of rows with a negative loss, and Q's level with it, kept rising: the correction capped at half
+# and at all of each row's TD term, against no cap, on 5 seeds each.
 grids=(
   "acro Acrobot-v1 --init-bias auto --lr-decay 0,1e-3 --average-q 0,1 --seeds 5"
   "acro-xi Acrobot-v1 --init-bias auto --debias-weight 0,1 --lr-decay 0,1e-3,3e-3 --lr-xi 3e-4,3e-3 --seeds 3"
@@ -63,6 +66,8 @@ grids=(
   "ll-beta-b4096 LunarLander-v3 --preset stable --batch 4096 --debias-weight 0.5,0.75,1 --seeds 3"
   "ll-avg LunarLander-v3 --preset stable --debias-weight 0.75,1 --average-q 0,1 --average-window 2500 --seeds 5"
   "acro-avg Acrobot-v1 --preset stable --debias-weight 0.75,1 --average-q 0,1 --average-window 2500 --seeds 5"
+  "ll-cap LunarLander-v3 --preset stable --debias-cap 0,0.5,1 --seeds 5"
+  "acro-cap Acrobot-v1 --preset stable --debias-cap 0,0.5,1 --seeds 5"
 )
 # Without MPS the processes take turns on the GPU, so their GPU times add up: acro (20
 # replicas, ~70 s on an H100) and ll (24, ~240 s) fit one call; name the others in GRIDS.

@@ -58,7 +58,7 @@ __global__ void __launch_bounds__(kLossThreads) soft_bellman_descent_kernel(Desc
     const DescentRowResult<float> res =
         descent_row(q_s + row, q_next + row, actions, a, reward[n], mask[n], xi[row + a],
                     args.gamma, lambda, scale, grad_s + row, grad_next + row, shape.debias_weight,
-                    shape.huber, shape.abs_residual != 0);
+                    shape.huber, shape.abs_residual != 0, shape.debias_cap);
     sum.loss += res.loss;
     sum.q_sa += res.q_sa;
     sum.td += res.td;

@@ -73,7 +73,7 @@ namespace fs = std::filesystem;
 // The stabiliser flags, each a comma-separated list that joins the replica grid.
 struct StabiliserLists {
   std::vector<float> debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay;
-  std::vector<float> average_q, support_filter;
+  std::vector<float> average_q, support_filter, debias_cap;
   std::vector<std::optional<float>> init_bias;  // nullopt: "auto", from the dataset
   bool any = false;
 };
@@ -98,6 +98,7 @@ StabiliserLists parse_stabilisers(const TrainOptions& o, const ReplicaConfig& ba
     return values;
   };
   l.abs_residual = switches(o.abs_residual, "--abs-residual", base.abs_residual);
+  l.debias_cap = list(o.debias_cap, "--debias-cap", base.debias_cap);
   l.average_q = switches(o.average_q, "--average-q", base.average_q);
   l.grad_clip = list(o.grad_clip, "--grad-clip", base.grad_clip);
   l.weight_decay = list(o.weight_decay, "--weight-decay", base.weight_decay);
@@ -179,8 +180,9 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
   const StabiliserLists stab = parse_stabilisers(o, base);
   if (stab.any && algo != Algo::kOffGladius) {
     throw std::invalid_argument(
-        "--debias-weight, --huber, --abs-residual, --grad-clip, --weight-decay, --lr-decay, "
-        "--init-bias and --average-q are Off-GLADIUS options; they need --algo off-gladius");
+        "--debias-weight, --huber, --abs-residual, --debias-cap, --grad-clip, --weight-decay, "
+        "--lr-decay, --init-bias and --average-q are Off-GLADIUS options; they need --algo "
+        "off-gladius");
   }
   // --ensemble K makes each run of the grid K replicas that differ in their seed only, unless
   // the config file lists the replicas itself (then they are grouped as listed).
@@ -239,6 +241,7 @@ AlgoConfig build_config(const TrainOptions& o, Algo algo, const MinariMetadata& 
     expand(stab.debias_weight, [](ReplicaConfig& r, float v) { r.debias_weight = v; });
     expand(stab.huber, [](ReplicaConfig& r, float v) { r.huber = v; });
     expand(stab.abs_residual, [](ReplicaConfig& r, float v) { r.abs_residual = v != 0; });
+    expand(stab.debias_cap, [](ReplicaConfig& r, float v) { r.debias_cap = v; });
     expand(stab.grad_clip, [](ReplicaConfig& r, float v) { r.grad_clip = v; });
     expand(stab.weight_decay, [](ReplicaConfig& r, float v) { r.weight_decay = v; });
     expand(stab.lr_decay, [](ReplicaConfig& r, float v) { r.lr_decay = v; });
@@ -316,9 +319,9 @@ class MetricsLog {
   static std::string csv_header(int num_actions) {
     std::string header =
         "iteration,replica,seed,lr_q,lr_xi,lambda,descent_loss,ascent_loss,mean_q,"
-        "debias_weight,huber,abs_residual,grad_clip,weight_decay,lr_decay,init_bias,average_q,"
-        "support_filter,td_term,"
-        "debias_term,negative_rows,max_abs_q,q_grad_norm,xi_grad_norm,";
+        "debias_weight,huber,abs_residual,debias_cap,grad_clip,weight_decay,lr_decay,init_bias,"
+        "average_q,support_filter,td_term,debias_term,negative_rows,max_abs_q,q_grad_norm,"
+        "xi_grad_norm,";
     for (int a = 0; a < num_actions; ++a) header += "greedy_a" + std::to_string(a) + ',';
     return header + "behavior_loss,it_per_s,elapsed_s,eval_return,eval_std\n";
   }
@@ -342,6 +345,7 @@ class MetricsLog {
                                {"debias_weight", rc.debias_weight},
                                {"huber", rc.huber},
                                {"abs_residual", rc.abs_residual},
+                               {"debias_cap", rc.debias_cap},
                                {"grad_clip", rc.grad_clip},
                                {"weight_decay", rc.weight_decay},
                                {"lr_decay", rc.lr_decay},
@@ -367,9 +371,9 @@ class MetricsLog {
         out_ << m.iteration << ',' << r << ',' << rc.seed << ',' << rc.lr_q << ',' << rc.lr_xi
              << ',' << rc.lambda << ',' << m.descent_loss[r] << ',' << m.ascent_loss[r] << ','
              << m.mean_q[r] << ',' << rc.debias_weight << ',' << rc.huber << ','
-             << (rc.abs_residual ? 1 : 0) << ',' << rc.grad_clip << ',' << rc.weight_decay << ','
-             << rc.lr_decay << ',' << init_bias_text(rc) << ',' << (rc.average_q ? 1 : 0) << ','
-             << rc.support_filter << ',';
+             << (rc.abs_residual ? 1 : 0) << ',' << rc.debias_cap << ',' << rc.grad_clip << ','
+             << rc.weight_decay << ',' << rc.lr_decay << ',' << init_bias_text(rc) << ','
+             << (rc.average_q ? 1 : 0) << ',' << rc.support_filter << ',';
         if (probe) {
           out_ << m.td_term[r] << ',' << m.debias_term[r] << ',' << m.negative_rows[r] << ','
                << m.max_abs_q[r] << ',' << probe->q_grad_norm[r] << ',' << probe->xi_grad_norm[r]
@@ -952,6 +956,9 @@ void add_train_options(CLI::App& cmd, TrainOptions& o) {
                  "Huber threshold of the residual penalty (0: squared, the paper; list: grid)");
   cmd.add_option("--abs-residual", o.abs_residual,
                  "1: mean absolute row residual |delta^2 - beta g^2 e^2| (0: off; list: grid)");
+  cmd.add_option("--debias-cap", o.debias_cap,
+                 "c in (0,1]: a row whose correction beta g^2 e^2 exceeds c delta^2 takes "
+                 "(1-c) delta^2 instead (0: off; list: grid)");
   cmd.add_option("--grad-clip", o.grad_clip,
                  "Clip each gradient value to [-c, c] before Adam (0: off; list: grid)");
   cmd.add_option("--weight-decay", o.weight_decay,

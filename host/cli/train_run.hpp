@@ -24,7 +24,7 @@ struct TrainOptions {
   std::string dataset, out, config, backend = "cpu", hidden, lr_q, lr_xi, lambda;
   std::string metrics_format = "csv", schedule, preset = "paper";
   std::string debias_weight, huber, abs_residual, grad_clip, weight_decay, lr_decay, init_bias;
-  std::string average_q, support_filter;
+  std::string average_q, support_filter, debias_cap;
   std::string env, eval_policy = "greedy", algo = "off-gladius";
   // Whether evaluations run on a host thread beside the training: auto (on with CUDA), on, off.
   // The numbers are the same either way, so a resume may change it.

@@ -19,6 +19,7 @@ nlohmann::json trainer_config_to_json(const TrainerConfig& c) {
                         {"debias_weight", float_json(r.debias_weight)},
                         {"huber", float_json(r.huber)},
                         {"abs_residual", r.abs_residual},
+                        {"debias_cap", float_json(r.debias_cap)},
                         {"grad_clip", float_json(r.grad_clip)},
                         {"weight_decay", float_json(r.weight_decay)},
                         {"lr_decay", float_json(r.lr_decay)},
@@ -89,6 +90,7 @@ TrainerConfig trainer_config_from_json(const nlohmann::json& j) {
     optional_float("debias_weight", r.debias_weight);
     optional_float("huber", r.huber);
     optional_json_bool(entry, "abs_residual", r.abs_residual);
+    optional_float("debias_cap", r.debias_cap);
     optional_float("grad_clip", r.grad_clip);
     optional_float("weight_decay", r.weight_decay);
     optional_float("lr_decay", r.lr_decay);

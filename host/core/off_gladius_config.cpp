@@ -154,6 +154,8 @@ const TomlKey<ReplicaConfig> kReplicaKeys[] = {
     {"huber", [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.huber = t.real(k); }},
     {"abs_residual",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.abs_residual = t.boolean(k); }},
+    {"debias_cap",
+     [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.debias_cap = t.real(k); }},
     {"grad_clip",
      [](const TomlTable& t, const char* k, ReplicaConfig& r) { r.grad_clip = t.real(k); }},
     {"weight_decay",

@@ -34,8 +34,13 @@ void apply_off_gladius_preset(OffGladiusPreset preset, OffGladiusConfig& config,
       // dataset's reward level mean(r) / (1 - gamma) instead of 0. Residual-gradient descent
       // moves the common level of Q with (1 - gamma)^2 times the curvature of a single entry,
       // so from 0 it barely gets there in the paper's budget, and along that nearly flat
-      // direction the bias correction can push Q up unopposed.
-      for (ReplicaConfig& r : config.replicas) r.init_bias_from_data = true;
+      // direction the bias correction can push Q up unopposed. Not on CartPole-v1: its rewards
+      // are +1, so Q's drift from 0 goes the right way, while from the reward level (100) the
+      // terminal rows pull it down and the policy lags (section 2.3c); on the device's five
+      // seeds the level ended at 468.5 where Algorithm 1 from 0 ended at 475.2 (section 4.1).
+      if (env_id != "CartPole-v1") {
+        for (ReplicaConfig& r : config.replicas) r.init_bias_from_data = true;
+      }
       // LunarLander's values span about +-800, eight times Acrobot's: at the paper's lr_q 3e-4
       // the TD term is still falling at 50k, a constant 1e-3 diverges by 20k, and 1e-3 decayed
       // as lr / (1 + 1e-4 t) (a quarter of it at 30k) trains stably and ahead on every seed

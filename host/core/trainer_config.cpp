@@ -44,6 +44,9 @@ void TrainerConfig::validate() const {
           prefix + "debias_weight", str(r.debias_weight), "a weight in [0, 1] (1: the paper)");
     check(std::isfinite(r.huber) && r.huber >= 0, prefix + "huber", str(r.huber),
           "a non-negative Huber threshold (0: squared residuals)");
+    check(std::isfinite(r.debias_cap) && r.debias_cap >= 0 && r.debias_cap <= 1,
+          prefix + "debias_cap", str(r.debias_cap),
+          "a cap c in [0, 1] of the correction at c times the TD term (0: off)");
     check(std::isfinite(r.grad_clip) && r.grad_clip >= 0, prefix + "grad_clip", str(r.grad_clip),
           "a non-negative clipping value (0: off)");
     check(std::isfinite(r.weight_decay) && r.weight_decay >= 0 && r.weight_decay < 1,

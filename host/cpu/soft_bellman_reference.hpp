@@ -32,7 +32,7 @@ DescentBatchResult<T> descent_batch(int batch, int actions, T gamma, T lambda, c
     const auto row = descent_row<T>(q + s_row, q + next_row, actions, action[i], reward[i], mask[i],
                                     xi[s_row + action[i]], gamma, lambda, scale, grad_q + s_row,
                                     grad_q + next_row, T(shape.debias_weight), T(shape.huber),
-                                    shape.abs_residual != 0);
+                                    shape.abs_residual != 0, T(shape.debias_cap));
     loss += row.loss;
     q_sum += row.q_sa;
     td += row.td;

@@ -56,11 +56,18 @@ GLADIUS_HOST_DEVICE T soft_policy(const T* q, int n, T lambda, T* pi) {
 //                  value and slope at kappa); 0 means rho(x) = x^2 everywhere.
 //   abs_residual   1: the row's loss is |rho(delta) - beta gamma^2 rho(e)|, so no row can lower
 //                  the loss by growing e = m V(s') - xi(s)[a] past delta.
+//   debias_cap     c in (0, 1], or 0 (off): a row whose correction beta gamma^2 rho(e) exceeds
+//                  c rho(delta) takes (1 - c) rho(delta) as its loss instead, with that
+//                  function's gradient (e's and xi's part drop out). With a xi that fits
+//                  E[m V(s') | s, a], the correction of an environment that is deterministic
+//                  given (s, a) is 0, so a row where it is larger than the TD term itself measures
+//                  xi's misfit, and it is there that the descent step lowers its loss by moving
+//                  V(s') away from xi (docs/REPRODUCTION.md section 2.13).
 struct DescentShape {
   float debias_weight = 1.0f;
   float huber = 0.0f;
   int abs_residual = 0;
-  int pad_ = 0;
+  float debias_cap = 0.0f;
   bool operator==(const DescentShape&) const = default;
 };
 
@@ -83,9 +90,9 @@ GLADIUS_HOST_DEVICE T residual_half_slope(T x, T kappa) {
 // Per-row values of the descent loss (one transition (s, a, r, s', m)).
 template <class T>
 struct DescentRowResult {
-  T loss;      // rho(delta) - beta gamma^2 rho(e), or its absolute value
-  T q_sa;      // Q(s)[a], for the mean-Q metric
-  T td;        // rho(delta): the TD term
+  T loss;  // rho(delta) - beta gamma^2 rho(e), its absolute value, or the capped (1 - c) rho(delta)
+  T q_sa;  // Q(s)[a], for the mean-Q metric
+  T td;    // rho(delta): the TD term
   T debias;    // gamma^2 rho(e): the bias-correction term before its weight beta
   T negative;  // 1 when rho(delta) - beta gamma^2 rho(e) < 0 (before any absolute value), else 0
 };
@@ -95,6 +102,9 @@ struct DescentRowResult {
 //   l     = rho(delta) - beta gamma^2 rho(e),   loss = l, or |l| with abs_residual (s = sign l)
 //   dL/dQ(s)[b]  = -s rho'(delta) [b == a]
 //   dL/dQ(s')[b] = s gamma m (rho'(delta) - beta gamma rho'(e)) pi(b|s')
+// and, with debias_cap c > 0 on a row where beta gamma^2 rho(e) > c rho(delta):
+//   loss = (1 - c) rho(delta),  dL/dQ(s)[b] = -(1 - c) rho'(delta) [b == a],
+//   dL/dQ(s')[b] = (1 - c) gamma m rho'(delta) pi(b|s').
 // With the paper's shape (beta 1, squared, no abs) these are -2 delta and
 // 2 gamma m (delta - gamma e) pi, the same bits as the formula written that way.
 // grad_q_s and grad_q_next each receive n values. Requires n <= kMaxActions.
@@ -103,7 +113,8 @@ GLADIUS_HOST_DEVICE DescentRowResult<T> descent_row(const T* q_s, const T* q_nex
                                                     int action, T reward, T mask, T xi_sa, T gamma,
                                                     T lambda, T scale, T* grad_q_s, T* grad_q_next,
                                                     T debias_weight = T(1), T huber = T(0),
-                                                    bool abs_residual = false) {
+                                                    bool abs_residual = false,
+                                                    T debias_cap = T(0)) {
   const T v_next = soft_policy(q_next, n, lambda, grad_q_next);  // grad_q_next holds pi
   const T q_sa = q_s[action];
   const T delta = reward + gamma * mask * v_next - q_sa;
@@ -112,14 +123,20 @@ GLADIUS_HOST_DEVICE DescentRowResult<T> descent_row(const T* q_s, const T* q_nex
   const T debias = gamma * gamma * residual_penalty(e, huber);
   T loss = td - debias_weight * debias;
   const T negative = loss < T(0) ? T(1) : T(0);
+  // sign scales the whole row's gradient, beta_row the correction's part of it.
   T sign = T(1);
-  if (abs_residual && loss < T(0)) {
+  T beta_row = debias_weight;
+  if (debias_cap > T(0) && debias_weight * debias > debias_cap * td) {
+    sign = T(1) - debias_cap;
+    beta_row = T(0);
+    loss = sign * td;
+  } else if (abs_residual && loss < T(0)) {
     sign = T(-1);
     loss = -loss;
   }
   const T d_delta = residual_half_slope(delta, huber);
   const T d_e = residual_half_slope(e, huber);
-  const T coef = T(2) * gamma * mask * (d_delta - debias_weight * gamma * d_e) * sign * scale;
+  const T coef = T(2) * gamma * mask * (d_delta - beta_row * gamma * d_e) * sign * scale;
   for (int j = 0; j < n; ++j) {
     grad_q_s[j] = j == action ? T(-2) * d_delta * sign * scale : T(0);
     grad_q_next[j] *= coef;

@@ -17,7 +17,8 @@ namespace gladius {
 // the second network's rate (Off-GLADIUS's xi, OptiDICE's w); lambda is Off-GLADIUS's
 // temperature and, for every algorithm, the temperature of softmax evaluation. The stabilisers
 // (docs/DESIGN.md section 12) are read by Off-GLADIUS only, all off by default (the paper):
-//   debias_weight, huber, abs_residual: the descent loss's DescentShape (gladius/soft_bellman.hpp);
+//   debias_weight, huber, abs_residual, debias_cap: the descent loss's DescentShape
+//               (gladius/soft_bellman.hpp);
 //   grad_clip, weight_decay: the Adam step's (gladius/adam.hpp), for both networks;
 //   lr_decay k: lr_t = lr / (1 + k t) for both networks, t the iterations completed before the
 //               update (the authors' public code's decay; needs schedule = constant);
@@ -33,6 +34,7 @@ struct ReplicaConfig {
   float debias_weight = 1.0f;
   float huber = 0.0f;
   bool abs_residual = false;
+  float debias_cap = 0.0f;
   float grad_clip = 0.0f;
   float weight_decay = 0.0f;
   float lr_decay = 0.0f;
@@ -49,7 +51,7 @@ struct ReplicaConfig {
   bool operator==(const ReplicaConfig&) const = default;
 
   DescentShape descent_shape() const {
-    return DescentShape{debias_weight, huber, abs_residual ? 1 : 0, 0};
+    return DescentShape{debias_weight, huber, abs_residual ? 1 : 0, debias_cap};
   }
 };
 

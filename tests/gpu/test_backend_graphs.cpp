@@ -145,6 +145,12 @@ TEST_F(CudaBackendTest, StabilisedTrainerAgreesWithCpuBackend) {
   config.replicas[1].weight_decay = 1e-2f;
   config.replicas[2].debias_weight = 0.5f;
   config.replicas[2].abs_residual = true;
+  // The correction capped at 0.4 of the TD term; with the paper's loss otherwise.
+  config.replicas.push_back(ReplicaConfig{14, 3e-4f, 3e-3f, 1.0f});
+  config.replicas[3].debias_cap = 0.4f;
+  config.replicas.push_back(ReplicaConfig{15, 1e-3f, 3e-3f, 0.5f});
+  config.replicas[4].debias_cap = 1.0f;
+  config.replicas[4].huber = 0.3f;
   auto cpu = make_cpu_backend();
   OffGladiusTrainer on_gpu(*cuda_, data, config);
   OffGladiusTrainer on_cpu(*cpu, data, config);

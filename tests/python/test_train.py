@@ -98,7 +98,8 @@ def test_keywords_reach_the_config_the_driver_records(cartpole, tmp_path):
         assert r["lambda"] == pytest.approx(0.5)
         assert r["huber"] == pytest.approx(1.5)
         assert r["abs_residual"] is True
-        assert r["init_bias_from_data"] is True  # the stable preset
+        # The stable preset leaves CartPole-v1 at Algorithm 1 from 0 (docs/REPRODUCTION.md 2.3c).
+        assert r["init_bias_from_data"] is False
     assert run.metrics["mean_q"].shape == (3, 4)
     assert run.load().hidden == [16]
 

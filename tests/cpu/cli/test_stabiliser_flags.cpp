@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "gladius/checkpoint.hpp"
 #include "tests/cpu/cli/cli_runner.hpp"
 
 namespace gladius {
@@ -107,6 +108,31 @@ TEST_F(StabiliserFlags, ListsJoinTheReplicaGridAndReachTheMetrics) {
   EXPECT_EQ(replicas[0].at("debias_weight"), 0.0);
   EXPECT_EQ(replicas[0].at("abs_residual"), true);
   EXPECT_EQ(replicas[0].at("init_bias_from_data"), true);
+}
+
+// --debias-cap joins the grid and is recorded where a resume or a reader looks for it: the
+// metrics, run.json and the checkpoint's config.
+TEST_F(StabiliserFlags, DebiasCapJoinsTheGridAndReachesRunJsonAndTheCheckpoint) {
+  const fs::path out = dir() / "cap";
+  const CliResult r = run(train(out) + "--debias-cap 0,0.5 --seeds 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = read_rows(out / "metrics.csv");
+  ASSERT_EQ(rows.size(), 2u * 4u);
+  std::map<std::string, int> caps;
+  for (const auto& row : rows) caps[row.at("debias_cap")] += 1;
+  EXPECT_EQ(caps, (std::map<std::string, int>{{"0", 4}, {"0.5", 4}}));
+  const auto replicas =
+      nlohmann::json::parse(test::read_text(out / "run.json")).at("config").at("replicas");
+  ASSERT_EQ(replicas.size(), 4u);
+  EXPECT_EQ(replicas[0].at("debias_cap"), 0.0);
+  EXPECT_EQ(replicas[3].at("debias_cap"), 0.5);
+  const Checkpoint c = load_checkpoint(out / "checkpoint-20.gckpt");
+  ASSERT_EQ(c.common().replicas.size(), 4u);
+  EXPECT_EQ(c.common().replicas[1].debias_cap, 0.0f);
+  EXPECT_EQ(c.common().replicas[2].debias_cap, 0.5f);
+  // The capped replicas train differently from their uncapped twins of the same seed.
+  const NetworkState& q = c.state.networks.at(0);
+  EXPECT_NE(q.replica_params(0), q.replica_params(2));
 }
 
 // --average-q joins the grid like the other switches; the averaging replica's acting network,
@@ -232,6 +258,9 @@ TEST_F(StabiliserFlags, MisuseIsRefusedNamingTheFlag) {
       {"--debias-weight 1.5", "debias_weight"},
       {"--debias-weight -1", "--debias-weight"},
       {"--abs-residual 2", "--abs-residual"},
+      {"--debias-cap 1.5", "debias_cap"},
+      {"--debias-cap -0.5", "--debias-cap"},
+      {"--algo cql --debias-cap 0.5", "--algo off-gladius"},
       {"--grad-clip x", "--grad-clip"},
       {"--lr-decay 1e-5 --schedule inverse_time", "lr_decay"},
       {"--algo cql --debias-weight 0", "--algo off-gladius"},

@@ -57,18 +57,26 @@ double expected_loss(const Batch& b, double gamma, double lambda, const DescentS
     const double v = lambda * std::log(sum);
     const double delta = b.reward[i] + gamma * b.mask[i] * v - b.q[i * b.actions + b.action[i]];
     const double e = b.mask[i] * v - b.xi[i * b.actions + b.action[i]];
-    const double l = rho(delta) - shape.debias_weight * gamma * gamma * rho(e);
-    total += shape.abs_residual ? std::abs(l) : l;
+    const double correction = shape.debias_weight * gamma * gamma * rho(e);
+    const double c = shape.debias_cap;
+    if (c > 0 && correction > c * rho(delta)) {
+      total += (1 - c) * rho(delta);
+    } else {
+      const double l = rho(delta) - correction;
+      total += shape.abs_residual ? std::abs(l) : l;
+    }
   }
   return total / b.batch;
 }
 
 const DescentShape kShapes[] = {
-    {1.0f, 0.0f, 0, 0},                       // the paper
-    {0.0f, 0.0f, 0, 0},                       // no bias correction: plain residual gradient
-    {0.5f, 0.0f, 0, 0},  {1.0f, 0.5f, 0, 0},  // Huber on both terms
-    {1.0f, 0.0f, 1, 0},                       // the authors' absolute residual
-    {0.25f, 0.7f, 1, 0},
+    {1.0f, 0.0f, 0, 0},                             // the paper
+    {0.0f, 0.0f, 0, 0},                             // no bias correction: plain residual gradient
+    {0.5f, 0.0f, 0, 0},     {1.0f, 0.5f, 0, 0},     // Huber on both terms
+    {1.0f, 0.0f, 1, 0},                             // the authors' absolute residual
+    {0.25f, 0.7f, 1, 0},    {1.0f, 0.0f, 0, 0.5f},  // the correction capped at half the TD term
+    {1.0f, 0.0f, 0, 1.0f},                          // capped at the TD term: no row below 0
+    {0.75f, 0.5f, 1, 0.3f},                         // the cap with Huber and the absolute residual
 };
 
 TEST(DescentShape, OutputGradientsMatchCentralDifferencesAndTheFormula) {
@@ -93,7 +101,7 @@ TEST(DescentShape, OutputGradientsMatchCentralDifferencesAndTheFormula) {
         const double fd = central_difference(loss, b.q[k], 1e-6);
         ASSERT_LT(relative_error(grad[k], fd, 1e-3), 1e-5)
             << "q entry " << k << ", beta " << shape.debias_weight << " huber " << shape.huber
-            << " abs " << shape.abs_residual << " lambda " << lambda;
+            << " abs " << shape.abs_residual << " cap " << shape.debias_cap << " lambda " << lambda;
       }
     }
   }
@@ -114,6 +122,44 @@ TEST(DescentShape, TheTestBatchReachesEveryBranch) {
                                                 b.mask.data(), grad.data(), kShapes[3]);
   EXPECT_LT(huber.td, paper.td);  // some |delta| > 0.5
   EXPECT_LT(huber.debias, paper.debias);
+}
+
+// debias_cap c: the batch holds rows on both sides of the cap, and with c <= 1 no row's loss
+// is negative, so neither is the batch's, on any batch (the plain loss is negative on some).
+TEST(DescentShape, TheCapKeepsEveryRowsLossNonNegative) {
+  const double gamma = 0.97, lambda = 0.1;
+  Batch b = random_batch(71);
+  int capped = 0, kept = 0;
+  for (int i = 0; i < b.batch; ++i) {
+    const double* qn = &b.q[(b.batch + i) * b.actions];
+    double sum = 0;
+    for (int j = 0; j < b.actions; ++j) sum += std::exp(qn[j] / lambda);
+    const double v = lambda * std::log(sum);
+    const double delta = b.reward[i] + gamma * b.mask[i] * v - b.q[i * b.actions + b.action[i]];
+    const double e = b.mask[i] * v - b.xi[i * b.actions + b.action[i]];
+    (gamma * gamma * e * e > 0.5 * delta * delta ? capped : kept) += 1;
+  }
+  EXPECT_GT(capped, 0);
+  EXPECT_GT(kept, 0);
+  const DescentShape cap_at_td{1.0f, 0.0f, 0, 1.0f};
+  bool some_plain_loss_negative = false;
+  for (std::uint64_t seed = 100; seed < 120; ++seed) {
+    Batch r = random_batch(seed);
+    std::vector<double> grad(r.q.size());
+    const auto plain = cpu::descent_batch<double>(r.batch, r.actions, gamma, lambda, r.q.data(),
+                                                  r.xi.data(), r.action.data(), r.reward.data(),
+                                                  r.mask.data(), grad.data(), kShapes[0]);
+    const auto capped_loss = cpu::descent_batch<double>(
+        r.batch, r.actions, gamma, lambda, r.q.data(), r.xi.data(), r.action.data(),
+        r.reward.data(), r.mask.data(), grad.data(), cap_at_td);
+    some_plain_loss_negative = some_plain_loss_negative || plain.loss < 0;
+    EXPECT_GE(capped_loss.loss, 0.0) << "seed " << seed;
+    EXPECT_GE(capped_loss.loss, plain.loss) << "seed " << seed;
+    // The diagnostics describe the uncapped terms, whatever the cap does to the loss.
+    EXPECT_DOUBLE_EQ(capped_loss.td, plain.td);
+    EXPECT_DOUBLE_EQ(capped_loss.negative, plain.negative);
+  }
+  EXPECT_TRUE(some_plain_loss_negative);
 }
 
 TEST(DescentShape, DiagnosticsMatchTheirDefinitions) {
@@ -299,6 +345,9 @@ TEST(StabiliserConfig, ValidationNamesTheFieldAndRange) {
   expect_invalid([](ReplicaConfig& r) { r.debias_weight = 1.5f; }, "debias_weight");
   expect_invalid([](ReplicaConfig& r) { r.debias_weight = -0.1f; }, "debias_weight");
   expect_invalid([](ReplicaConfig& r) { r.huber = -1.0f; }, "huber");
+  expect_invalid([](ReplicaConfig& r) { r.debias_cap = 1.5f; }, "debias_cap");
+  expect_invalid([](ReplicaConfig& r) { r.debias_cap = -0.1f; }, "debias_cap");
+  expect_invalid([](ReplicaConfig& r) { r.debias_cap = NAN; }, "debias_cap");
   expect_invalid([](ReplicaConfig& r) { r.grad_clip = NAN; }, "grad_clip");
   expect_invalid([](ReplicaConfig& r) { r.weight_decay = 1.0f; }, "weight_decay");
   expect_invalid([](ReplicaConfig& r) { r.lr_decay = 2.0f; }, "lr_decay");
@@ -334,6 +383,8 @@ TEST(Presets, EachPresetSetsWhatItSays) {
   OffGladiusConfig cartpole = OffGladiusConfig::paper_defaults("CartPole-v1");
   apply_off_gladius_preset(OffGladiusPreset::kStable, cartpole, "CartPole-v1");
   EXPECT_EQ(cartpole.replicas.front().support_filter, 0.0f);
+  // CartPole keeps Algorithm 1 exactly: its Q drifts from 0 the right way.
+  EXPECT_EQ(cartpole.replicas, OffGladiusConfig::paper_defaults("CartPole-v1").replicas);
 
   OffGladiusConfig lunar = OffGladiusConfig::paper_defaults("LunarLander-v3");
   apply_off_gladius_preset(OffGladiusPreset::kStable, lunar, "LunarLander-v3");
@@ -419,12 +470,15 @@ TEST(StabiliserReplicas, TrainTogetherAsTheyTrainAlone) {
   b.weight_decay = 1e-2f;
   b.lr_decay = 1e-2f;
   b.init_bias_from_data = true;
+  ReplicaConfig c = a;  // the cap acts on the correction, which b drops
+  c.seed = 3;
+  c.debias_cap = 0.5f;
   auto backend = make_cpu_backend(1);
-  config.replicas = {a, b};
+  config.replicas = {a, b, c};
   OffGladiusTrainer both(*backend, data, config);
   both.train(30);
   const TrainingMetrics mb = both.read_metrics();
-  for (int r = 0; r < 2; ++r) {
+  for (int r = 0; r < 3; ++r) {
     OffGladiusConfig one = config;
     one.replicas = {config.replicas[r]};
     OffGladiusTrainer alone(*backend, data, one);
@@ -435,8 +489,15 @@ TEST(StabiliserReplicas, TrainTogetherAsTheyTrainAlone) {
     EXPECT_EQ(ma.descent_loss[0], mb.descent_loss[r]);
     EXPECT_EQ(ma.td_term[0], mb.td_term[r]);
   }
-  // The options changed what replica b learnt.
+  // The options changed what replicas b and c learnt (c differs from a in the cap alone, once
+  // its seed is a's).
   EXPECT_NE(both.state(0).q_params, both.state(1).q_params);
+  OffGladiusConfig a_with_cap = config;
+  a_with_cap.replicas = {a};
+  a_with_cap.replicas.front().debias_cap = 0.5f;
+  OffGladiusTrainer capped(*backend, data, a_with_cap);
+  capped.train(30);
+  EXPECT_NE(capped.state(0).q_params, both.state(0).q_params);
 }
 
 }  // namespace
