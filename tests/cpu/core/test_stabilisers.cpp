@@ -43,6 +43,20 @@ Batch random_batch(std::uint64_t seed) {
   return b;
 }
 
+// Row i's delta = r + gamma m V(s') - Q(s)[a] and e = m V(s') - xi(s)[a], with V the soft
+// value at temperature lambda, written out independently of descent_row.
+struct RowTerms {
+  double delta, e;
+};
+RowTerms row_terms(const Batch& b, int i, double gamma, double lambda) {
+  const double* qn = &b.q[(b.batch + i) * b.actions];
+  double sum = 0;
+  for (int j = 0; j < b.actions; ++j) sum += std::exp(qn[j] / lambda);
+  const double v = lambda * std::log(sum);
+  return {b.reward[i] + gamma * b.mask[i] * v - b.q[i * b.actions + b.action[i]],
+          b.mask[i] * v - b.xi[i * b.actions + b.action[i]]};
+}
+
 // The shape's loss written out independently of descent_row.
 double expected_loss(const Batch& b, double gamma, double lambda, const DescentShape& shape) {
   auto rho = [&](double x) {
@@ -51,12 +65,7 @@ double expected_loss(const Batch& b, double gamma, double lambda, const DescentS
   };
   double total = 0;
   for (int i = 0; i < b.batch; ++i) {
-    const double* qn = &b.q[(b.batch + i) * b.actions];
-    double sum = 0;
-    for (int j = 0; j < b.actions; ++j) sum += std::exp(qn[j] / lambda);
-    const double v = lambda * std::log(sum);
-    const double delta = b.reward[i] + gamma * b.mask[i] * v - b.q[i * b.actions + b.action[i]];
-    const double e = b.mask[i] * v - b.xi[i * b.actions + b.action[i]];
+    const auto [delta, e] = row_terms(b, i, gamma, lambda);
     const double correction = shape.debias_weight * gamma * gamma * rho(e);
     const double c = shape.debias_cap;
     if (c > 0 && correction > c * rho(delta)) {
@@ -131,12 +140,7 @@ TEST(DescentShape, TheCapKeepsEveryRowsLossNonNegative) {
   Batch b = random_batch(71);
   int capped = 0, kept = 0;
   for (int i = 0; i < b.batch; ++i) {
-    const double* qn = &b.q[(b.batch + i) * b.actions];
-    double sum = 0;
-    for (int j = 0; j < b.actions; ++j) sum += std::exp(qn[j] / lambda);
-    const double v = lambda * std::log(sum);
-    const double delta = b.reward[i] + gamma * b.mask[i] * v - b.q[i * b.actions + b.action[i]];
-    const double e = b.mask[i] * v - b.xi[i * b.actions + b.action[i]];
+    const auto [delta, e] = row_terms(b, i, gamma, lambda);
     (gamma * gamma * e * e > 0.5 * delta * delta ? capped : kept) += 1;
   }
   EXPECT_GT(capped, 0);
@@ -171,12 +175,7 @@ TEST(DescentShape, DiagnosticsMatchTheirDefinitions) {
                                  b.action.data(), b.reward.data(), b.mask.data(), grad.data());
   double td = 0, debias = 0, negative = 0, max_abs_q = 0;
   for (int i = 0; i < b.batch; ++i) {
-    const double* qn = &b.q[(b.batch + i) * b.actions];
-    double sum = 0;
-    for (int j = 0; j < b.actions; ++j) sum += std::exp(qn[j] / lambda);
-    const double v = lambda * std::log(sum);
-    const double delta = b.reward[i] + gamma * b.mask[i] * v - b.q[i * b.actions + b.action[i]];
-    const double e = b.mask[i] * v - b.xi[i * b.actions + b.action[i]];
+    const auto [delta, e] = row_terms(b, i, gamma, lambda);
     td += delta * delta;
     debias += gamma * gamma * e * e;
     negative += delta * delta - gamma * gamma * e * e < 0 ? 1 : 0;
