@@ -90,9 +90,9 @@ GLADIUS_HOST_DEVICE T residual_half_slope(T x, T kappa) {
 // Per-row values of the descent loss (one transition (s, a, r, s', m)).
 template <class T>
 struct DescentRowResult {
-  T loss;  // rho(delta) - beta gamma^2 rho(e), its absolute value, or the capped (1 - c) rho(delta)
-  T q_sa;  // Q(s)[a], for the mean-Q metric
-  T td;    // rho(delta): the TD term
+  T loss;      // rho(delta) - beta gamma^2 rho(e), |that|, or a capped row's (1 - c) rho(delta)
+  T q_sa;      // Q(s)[a], for the mean-Q metric
+  T td;        // rho(delta): the TD term
   T debias;    // gamma^2 rho(e): the bias-correction term before its weight beta
   T negative;  // 1 when rho(delta) - beta gamma^2 rho(e) < 0 (before any absolute value), else 0
 };
