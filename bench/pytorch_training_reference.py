@@ -218,6 +218,20 @@ def load_minari(path):
 # Networks stacked over seeds
 
 
+def orthogonal(rows, cols, gain, generator):
+    """torch.nn.init.orthogonal_ of a (rows, cols) float64 matrix drawn from `generator`, written
+    out (its steps: a normal matrix, its QR, the signs of R's diagonal) so that PyTorch releases
+    whose orthogonal_ takes no generator (before 2.0, e.g. Debian's python3-torch) run too."""
+    flat = torch.empty(rows, cols, dtype=torch.float64).normal_(0, 1, generator=generator)
+    if rows < cols:
+        flat = flat.t()
+    q, r = torch.linalg.qr(flat)
+    q = q * torch.diagonal(r, 0).sign()
+    if rows < cols:
+        q = q.t()
+    return q.contiguous() * gain
+
+
 def init_stacked_mlp(seeds, sizes, gain, stream, dtype, device):
     """[W0, b0, W1, b1, ...], W_l (S, in, out), b_l (S, 1, out): orthogonal W (gain), zero b.
 
@@ -229,8 +243,7 @@ def init_stacked_mlp(seeds, sizes, gain, stream, dtype, device):
     for seed in seeds:
         g = torch.Generator().manual_seed(int(seed) * 3 + stream)
         for layer, (fan_in, fan_out) in enumerate(itertools.pairwise(sizes)):
-            w = torch.empty(fan_out, fan_in, dtype=torch.float64)  # nn.Linear's (out, in)
-            torch.nn.init.orthogonal_(w, gain=gain, generator=g)
+            w = orthogonal(fan_out, fan_in, gain, g)  # nn.Linear's (out, in)
             params[2 * layer].append(w.t())
             params[2 * layer + 1].append(torch.zeros(1, fan_out, dtype=torch.float64))
     return [torch.stack(p).to(dtype=dtype, device=device).requires_grad_() for p in params]
