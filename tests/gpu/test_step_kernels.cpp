@@ -176,11 +176,9 @@ TEST_F(CudaStepKernels, SoftBellmanIsDeterministicAndReplicaIndependent) {
 TEST_F(CudaStepKernels, DescentShapesMatchCpuAndStayPerReplica) {
   SCOPED_TRACE("seed " + std::to_string(seed_));
   std::mt19937_64 rng(seed_);
-  const std::vector<DescentShape> shapes = {{1.0f, 0.0f, 0, 0},
-                                            {0.0f, 0.0f, 0, 0},
-                                            {0.5f, 1.5f, 0, 0},
-                                            {1.0f, 0.0f, 1, 0},
-                                            {0.25f, 0.8f, 1, 0}};
+  const std::vector<DescentShape> shapes = {
+      {1.0f, 0.0f, 0, 0},  {0.0f, 0.0f, 0, 0},    {0.5f, 1.5f, 0, 0},    {1.0f, 0.0f, 1, 0},
+      {0.25f, 0.8f, 1, 0}, {1.0f, 0.0f, 0, 0.5f}, {0.75f, 1.5f, 1, 1.0f}};
   const int R = static_cast<int>(shapes.size());
   for (const int batch : {1024, 77}) {
     const BellmanInputs in = random_bellman(R, batch, 4, rng);
